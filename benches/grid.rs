@@ -1,67 +1,166 @@
-//! In-process grid moves per second: the engine alone (replaying a fixed move sequence) and
-//! the engine with the DFS strategy choosing every move.
+//! In-process moves per second: the engine alone (replaying a recorded move sequence) and the
+//! engine with the DFS strategy choosing every move; and line commands per second under the
+//! dynamic rule.
 //!
 //! Run: `cargo bench --bench grid`. Figures and their reading are in BENCHMARKS.md.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
-use lowerbound::game::adversary::corridor::Corridor;
-use lowerbound::game::adversary::map::{GridMap, MapAdversary};
-use lowerbound::game::grid::{Dir, GridAdversary, GridGame, GridStatus};
-use lowerbound::strategy::{Dfs, play_grid};
+use lowerbound::game::adversary::grid_setup;
+use lowerbound::game::adversary::map::BUNDLED_MAPS;
+use lowerbound::game::grid::{Dir, GridGame, GridStatus, grid_result};
+use lowerbound::game::line::{LineCommand, LineGame, Side, Status};
+use lowerbound::strategy::line::{geometric_values, turn_points};
+use lowerbound::strategy::{Dfs, GridStrategy, SmartDfs, play_grid};
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use serde_json::{Value, json};
 use std::hint::black_box;
 
-const MAX_STEPS: u64 = 100_000_000;
+/// A fresh game of adversary `id` with `params`, with the step limit raised out of the way.
+fn new_game(id: &str, params: &Value) -> GridGame {
+    let setup = grid_setup(id, params).expect("valid parameters");
+    GridGame::new(setup.adversary, 100_000_000)
+}
 
-/// The DFS walk of a whole game, to replay without the strategy.
-fn dfs_walk(adversary: impl Fn() -> Box<dyn GridAdversary>) -> Vec<Dir> {
-    let mut game = GridGame::new(adversary(), MAX_STEPS);
-    assert_eq!(play_grid(&mut game, &mut Dfs::new()), GridStatus::Finished);
+/// The walk of a whole game played by `strategy`, to replay without the strategy.
+fn recorded_walk(id: &str, params: &Value, strategy: &mut dyn GridStrategy) -> Vec<Dir> {
+    let mut game = new_game(id, params);
+    assert_eq!(play_grid(&mut game, strategy), GridStatus::Finished);
     game.state().path.clone()
 }
 
-fn bench_case(
-    c: &mut Criterion,
-    name: &str,
-    adversary: impl Fn() -> Box<dyn GridAdversary> + Copy,
-) {
-    let walk = dfs_walk(adversary);
+fn bench_case(c: &mut Criterion, name: &str, id: &str, params: Value, smart: bool) {
+    let walk = if smart {
+        recorded_walk(id, &params, &mut SmartDfs::new())
+    } else {
+        recorded_walk(id, &params, &mut Dfs::new())
+    };
     let mut group = c.benchmark_group(name);
     group.throughput(Throughput::Elements(walk.len() as u64));
     group.sample_size(20);
-    group.bench_function("engine replaying the DFS walk", |b| {
+    group.bench_function(
+        format!("engine replaying the walk ({} moves)", walk.len()),
+        |b| {
+            b.iter_batched(
+                || new_game(id, &params),
+                |mut game| {
+                    let (applied, err) = game.apply(black_box(&walk));
+                    assert!(err.is_none() && applied == walk.len());
+                    assert_eq!(game.status(), GridStatus::Finished);
+                    game
+                },
+                BatchSize::LargeInput,
+            )
+        },
+    );
+    if !smart {
+        // SmartDFS's own per-move work is benchmarked in benches/simple.rs.
+        group.bench_function("engine with DFS choosing", |b| {
+            b.iter_batched(
+                || new_game(id, &params),
+                |mut game| {
+                    play_grid(&mut game, &mut Dfs::new());
+                    game
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+fn q(n: i64) -> BigRational {
+    BigRational::from_integer(BigInt::from(n))
+}
+
+/// Line commands under the dynamic rule: a doubling search (the game a reference strategy
+/// plays: 2^i out and back, to the end) and a long game of 5 000 unit shuttles (the
+/// per-command cost deep into a game).
+fn line_benches(c: &mut Criterion) {
+    let mut group = c.benchmark_group("line door dynamic rule");
+    group.sample_size(20);
+    let params = json!({"horizon": "1048576", "rule": "dynamic", "max_commands": 1_000_000});
+    // Turn points +1, -2, +4, ... as gotos, clamped to the horizon (the doubling strategy).
+    let doubling: Vec<LineCommand> =
+        turn_points(geometric_values(q(2), q(1), 0), q(1 << 20)).collect();
+    let played = {
+        let mut game = LineGame::from_json(&params).unwrap();
+        let (applied, _) = game.apply(&doubling);
+        assert_ne!(game.status(), Status::Running, "the doubling search ends");
+        applied
+    };
+    let doubling = doubling[..played].to_vec();
+    group.throughput(Throughput::Elements(played as u64));
+    group.bench_function(format!("doubling search ({played} commands)"), |b| {
         b.iter_batched(
-            || GridGame::new(adversary(), MAX_STEPS),
+            || LineGame::from_json(&params).unwrap(),
             |mut game| {
-                let (applied, err) = game.apply(black_box(&walk));
-                assert!(err.is_none() && applied == walk.len());
+                let (applied, err) = game.apply(black_box(&doubling));
+                assert!(err.is_none() && applied == played);
                 game
             },
-            BatchSize::LargeInput,
+            BatchSize::SmallInput,
         )
     });
-    group.bench_function("engine with DFS choosing", |b| {
+    let shuttles: Vec<LineCommand> = (0..5000)
+        .map(|i| LineCommand::Move {
+            dir: if i % 2 == 0 { Side::Plus } else { Side::Minus },
+            length: q(1),
+        })
+        .collect();
+    group.throughput(Throughput::Elements(shuttles.len() as u64));
+    group.bench_function("5000 unit shuttles", |b| {
         b.iter_batched(
-            || GridGame::new(adversary(), MAX_STEPS),
+            || LineGame::from_json(&params).unwrap(),
             |mut game| {
-                play_grid(&mut game, &mut Dfs::new());
+                let (applied, err) = game.apply(black_box(&shuttles));
+                assert!(err.is_none() && applied == shuttles.len());
                 game
             },
-            BatchSize::LargeInput,
+            BatchSize::SmallInput,
         )
     });
     group.finish();
 }
 
 fn grid_benches(c: &mut Criterion) {
-    bench_case(c, "dfs vs corridor-2 q=20000", || {
-        Box::new(Corridor::new(20_000))
-    });
-    bench_case(c, "dfs on maze-128-128-2", || {
-        let map = GridMap::bundled("maze-128-128-2").unwrap();
-        let start = map.default_start().unwrap();
-        Box::new(MapAdversary::new(map, start).unwrap())
-    });
+    bench_case(
+        c,
+        "dfs vs corridor-2 q=20000",
+        "grid/corridor-2@1",
+        json!({"q": 20_000}),
+        false,
+    );
+    bench_case(
+        c,
+        "dfs on maze-128-128-2",
+        "grid/map@1",
+        json!({"map": "maze-128-128-2"}),
+        false,
+    );
+    bench_case(
+        c,
+        "smartdfs vs simple-7-6 4096 blocks",
+        "grid/simple-7-6@1",
+        json!({"blocks": 4096}),
+        true,
+    );
 }
 
-criterion_group!(benches, grid_benches);
+/// The cost of scoring a finished game (witness tour + certified lower bound), which the
+/// server pays when it answers the last move: DFS games on every bundled map.
+fn certify_benches(c: &mut Criterion) {
+    let mut group = c.benchmark_group("certify a finished DFS game");
+    group.sample_size(10);
+    for &(map, _) in BUNDLED_MAPS {
+        let mut game = new_game("grid/map@1", &json!({ "map": map }));
+        assert_eq!(play_grid(&mut game, &mut Dfs::new()), GridStatus::Finished);
+        group.bench_function(map, |b| {
+            b.iter(|| black_box(grid_result(black_box(&game)).expect("finished")))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, grid_benches, line_benches, certify_benches);
 criterion_main!(benches);

@@ -1,33 +1,112 @@
 //! The SQLite backend: one local file, WAL mode, full fsync on commit.
+//!
+//! Move appends go through one writer task that commits them in groups: every append waiting
+//! while a commit is on its way to disk joins the next transaction, so one fsync makes many
+//! games' moves durable at once. Each append still returns only after its own transaction
+//! committed, and a failing append fails alone (its savepoint is rolled back).
 
 use super::{Ending, GameRecord, MoveRecord, StoreError, game_from_row, move_from_row};
-use sqlx::SqlitePool;
-use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
+use sqlx::sqlite::{
+    SqliteConnectOptions, SqliteConnection, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous,
+};
+use sqlx::{ConnectOptions, Connection, SqlitePool};
 use std::str::FromStr;
+use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use tokio::sync::{mpsc, oneshot};
+
+/// The most appends one group commit holds (a bound on one transaction's size; under load
+/// the queue is drained in groups of at most this many).
+const MAX_GROUP: usize = 1024;
 
 /// Games in an SQLite file.
 #[derive(Clone, Debug)]
 pub struct SqliteStore {
     pub(super) pool: SqlitePool,
+    /// The queue of the writer task that group-commits move appends.
+    appends: mpsc::UnboundedSender<WriterJob>,
+}
+
+/// A move append waiting for its group commit.
+#[derive(Debug)]
+struct Append {
+    game_id: String,
+    seq: i64,
+    moves: String,
+    applied: i64,
+    ending: Option<(&'static str, String)>,
+    done: oneshot::Sender<Result<(), StoreError>>,
+}
+
+/// What the writer task is asked to do, in queue order.
+#[derive(Debug)]
+enum WriterJob {
+    Append(Append),
+    /// Finish everything queued before, close the connection, acknowledge and stop.
+    Close(oneshot::Sender<()>),
+}
+
+/// Splits the `synchronous=off|normal|full` query parameter (ours, not sqlx's) off `url`.
+fn split_synchronous(url: &str) -> Result<(String, SqliteSynchronous), StoreError> {
+    let Some((base, query)) = url.split_once('?') else {
+        return Ok((url.to_string(), SqliteSynchronous::Full));
+    };
+    let mut synchronous = SqliteSynchronous::Full;
+    let mut kept = Vec::new();
+    for pair in query.split('&') {
+        match pair.split_once('=') {
+            Some(("synchronous", value)) => {
+                synchronous = match value.to_ascii_lowercase().as_str() {
+                    "full" => SqliteSynchronous::Full,
+                    "normal" => SqliteSynchronous::Normal,
+                    "off" => SqliteSynchronous::Off,
+                    _ => {
+                        return Err(StoreError::Database(sqlx::Error::Configuration(
+                            format!(
+                                "unknown value {value:?} for `synchronous` in the database \
+                                 URL: use full (the default: every acknowledged move is on \
+                                 disk), normal or off"
+                            )
+                            .into(),
+                        )));
+                    }
+                }
+            }
+            _ => kept.push(pair),
+        }
+    }
+    let url = if kept.is_empty() {
+        base.to_string()
+    } else {
+        format!("{base}?{}", kept.join("&"))
+    };
+    Ok((url, synchronous))
 }
 
 impl SqliteStore {
     /// Opens (and with `?mode=rwc` creates) the file at `url` and migrates it.
+    ///
+    /// Commits are fsynced (`synchronous=full`) unless the URL says `synchronous=normal` or
+    /// `synchronous=off`, which trade the durability of acknowledged moves against a crash of
+    /// the machine for speed (benchmarks use it to show what durability costs).
     pub async fn open(url: &str) -> Result<SqliteStore, StoreError> {
-        let options = SqliteConnectOptions::from_str(url)?
+        let (url, synchronous) = split_synchronous(url)?;
+        let options = SqliteConnectOptions::from_str(&url)?
             .journal_mode(SqliteJournalMode::Wal)
             // FULL: a commit is on disk before it returns, so an acknowledged move survives a
             // crash of the machine, not only of the process.
-            .synchronous(SqliteSynchronous::Full)
+            .synchronous(synchronous)
             .busy_timeout(Duration::from_secs(5))
             .foreign_keys(true);
         let pool = SqlitePoolOptions::new()
             .max_connections(4)
-            .connect_with(options)
+            .connect_with(options.clone())
             .await?;
         sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
-        Ok(SqliteStore { pool })
+        let writer = options.connect().await?;
+        let (appends, queue) = mpsc::unbounded_channel();
+        tokio::spawn(write_appends(writer, queue));
+        Ok(SqliteStore { pool, appends })
     }
 
     pub(super) async fn create_game(&self, g: &GameRecord) -> Result<(), StoreError> {
@@ -54,30 +133,28 @@ impl SqliteStore {
         Ok(())
     }
 
+    /// Queues the append for the writer and waits until its group is committed.
     pub(super) async fn append_move(
         &self,
         game_id: &str,
         mv: &MoveRecord,
         ending: Option<&Ending>,
     ) -> Result<(), StoreError> {
-        let mut tx = self.pool.begin().await?;
-        sqlx::query("INSERT INTO moves (game_id, seq, moves, applied) VALUES (?, ?, ?, ?)")
-            .bind(game_id)
-            .bind(mv.seq as i64)
-            .bind(mv.moves.to_string())
-            .bind(mv.applied as i64)
-            .execute(&mut *tx)
-            .await?;
-        if let Some(end) = ending {
-            sqlx::query("UPDATE games SET status = ?, result = ? WHERE id = ?")
-                .bind(end.status.as_str())
-                .bind(end.result.to_string())
-                .bind(game_id)
-                .execute(&mut *tx)
-                .await?;
+        let (done, committed) = oneshot::channel();
+        let job = WriterJob::Append(Append {
+            game_id: game_id.to_string(),
+            seq: mv.seq as i64,
+            moves: mv.moves.to_string(),
+            applied: mv.applied as i64,
+            ending: ending.map(|e| (e.status.as_str(), e.result.to_string())),
+            done,
+        });
+        if self.appends.send(job).is_err() {
+            return Err(StoreError::Unsupported("the store is closed"));
         }
-        tx.commit().await?;
-        Ok(())
+        committed
+            .await
+            .unwrap_or(Err(StoreError::Unsupported("the store's writer stopped")))
     }
 
     pub(super) async fn load_game(
@@ -108,6 +185,133 @@ impl SqliteStore {
     }
 
     pub(super) async fn close(&self) {
+        let (closed, writer_closed) = oneshot::channel();
+        if self.appends.send(WriterJob::Close(closed)).is_ok() {
+            let _ = writer_closed.await;
+        }
         self.pool.close().await;
+    }
+}
+
+/// The writer task: takes every append queued so far (at most [`MAX_GROUP`]), commits them in
+/// one transaction, answers each, and repeats. Appends that arrive during a commit wait for
+/// the next one, so the group grows with the load and costs nothing extra when idle.
+async fn write_appends(mut conn: SqliteConnection, mut queue: mpsc::UnboundedReceiver<WriterJob>) {
+    let mut group = Vec::with_capacity(MAX_GROUP);
+    let mut close = None;
+    while let Some(job) = queue.recv().await {
+        let mut next = Some(job);
+        while let Some(job) = next.take() {
+            match job {
+                WriterJob::Append(a) => group.push(a),
+                WriterJob::Close(ack) => {
+                    close = Some(ack);
+                    break;
+                }
+            }
+            if group.len() < MAX_GROUP {
+                next = queue.try_recv().ok();
+            }
+        }
+        if !group.is_empty() {
+            commit_group(&mut conn, &mut group).await;
+        }
+        if let Some(ack) = close.take() {
+            queue.close();
+            let _ = conn.close().await;
+            let _ = ack.send(());
+            return;
+        }
+    }
+}
+
+/// Commits `group` in one transaction, each append in its own savepoint, and answers every
+/// append: its own error if its statements failed, the commit's if the commit failed.
+async fn commit_group(conn: &mut SqliteConnection, group: &mut Vec<Append>) {
+    let mut tx = match conn.begin().await {
+        Ok(tx) => tx,
+        Err(e) => return fail_all(group.drain(..), e),
+    };
+    let mut written = Vec::with_capacity(group.len());
+    for append in group.drain(..) {
+        match write_one(&mut tx, &append).await {
+            Ok(()) => written.push(append),
+            Err(e) => {
+                let _ = append.done.send(Err(e));
+            }
+        }
+    }
+    match tx.commit().await {
+        Ok(()) => {
+            for append in written {
+                let _ = append.done.send(Ok(()));
+            }
+        }
+        Err(e) => fail_all(written.into_iter(), e),
+    }
+}
+
+/// One append's statements inside a savepoint, rolled back on failure so the group goes on.
+async fn write_one(conn: &mut SqliteConnection, a: &Append) -> Result<(), StoreError> {
+    let mut savepoint = conn.begin().await?;
+    sqlx::query("INSERT INTO moves (game_id, seq, moves, applied) VALUES (?, ?, ?, ?)")
+        .bind(&a.game_id)
+        .bind(a.seq)
+        .bind(&a.moves)
+        .bind(a.applied)
+        .execute(&mut *savepoint)
+        .await?;
+    if let Some((status, result)) = &a.ending {
+        sqlx::query("UPDATE games SET status = ?, result = ? WHERE id = ?")
+            .bind(*status)
+            .bind(result)
+            .bind(&a.game_id)
+            .execute(&mut *savepoint)
+            .await?;
+    }
+    savepoint.commit().await?;
+    Ok(())
+}
+
+/// Answers every append with the one error that failed them all (shared: `sqlx::Error` is
+/// not `Clone`).
+fn fail_all(appends: impl Iterator<Item = Append>, error: sqlx::Error) {
+    let error = Arc::new(error);
+    for append in appends {
+        let _ = append.done.send(Err(StoreError::Database(sqlx::Error::Io(
+            std::io::Error::other(GroupCommitError(error.clone())),
+        ))));
+    }
+}
+
+/// The failure of a group commit, as each append of the group reports it.
+#[derive(Debug)]
+struct GroupCommitError(Arc<sqlx::Error>);
+
+impl std::fmt::Display for GroupCommitError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "the group commit failed: {}", self.0)
+    }
+}
+
+impl std::error::Error for GroupCommitError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_synchronous_parameter_is_ours_and_the_rest_goes_to_sqlx() {
+        let (url, s) = split_synchronous("sqlite://a.db?mode=rwc&synchronous=off").unwrap();
+        assert_eq!(url, "sqlite://a.db?mode=rwc");
+        assert!(matches!(s, SqliteSynchronous::Off));
+        let (url, s) = split_synchronous("sqlite://a.db?synchronous=NORMAL").unwrap();
+        assert_eq!(url, "sqlite://a.db");
+        assert!(matches!(s, SqliteSynchronous::Normal));
+        let (url, s) = split_synchronous("sqlite://a.db?mode=rwc").unwrap();
+        assert_eq!(url, "sqlite://a.db?mode=rwc");
+        assert!(matches!(s, SqliteSynchronous::Full));
+        let err = split_synchronous("sqlite://a.db?synchronous=sometimes").unwrap_err();
+        assert!(err.to_string().contains("full"), "{err}");
     }
 }

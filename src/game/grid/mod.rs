@@ -44,19 +44,167 @@ pub struct Reveal {
 }
 
 /// Everything the robot has learned so far, and where it has been.
+///
+/// Stored densely in chunks of 16 x 16 cells, each three 256-bit maps (revealed, free,
+/// visited), found through a hash map of chunk coordinates with a one-entry cache of the chunk
+/// last written. A robot's knowledge is always near where it walked, so almost every lookup
+/// hits the cache; and unlike one bitmap over the bounding box, memory stays proportional to
+/// the cells seen even on polygons that wander diagonally (a staircase has a bounding box
+/// quadratic in its length).
 #[derive(Clone, Debug, Default)]
 pub struct Knowledge {
-    status: CellMap<bool>,
-    visited: CellSet,
+    /// The chunks, in the order they were first touched.
+    chunks: Vec<Chunk>,
+    /// Chunk coordinates to their index in `chunks`.
+    index: rustc_hash::FxHashMap<ChunkKey, u32>,
+    /// The chunk last written (`index` of it), so that the next write near it skips the hash.
+    last: Option<(ChunkKey, u32)>,
+    revealed_count: usize,
+    visited_count: usize,
     /// Revealed free cells not yet visited; zero (with the robot home) ends the game.
     unvisited_free: usize,
 }
 
+/// Coordinates of a chunk: a cell's coordinates divided by 16, rounded down.
+type ChunkKey = (i32, i32);
+
+/// The side of a chunk is `1 << CHUNK_SHIFT` cells.
+const CHUNK_SHIFT: i32 = 4;
+const CHUNK_MASK: i32 = (1 << CHUNK_SHIFT) - 1;
+
+/// 16 x 16 cells, bit `16 y + x` of each map for the cell at `(x, y)` inside the chunk.
+#[derive(Clone, Debug)]
+struct Chunk {
+    key: ChunkKey,
+    revealed: [u64; 4],
+    free: [u64; 4],
+    visited: [u64; 4],
+}
+
+/// Where a cell lives: its chunk, the word of a map and the bit in it.
+#[inline]
+fn locate(cell: Cell) -> (ChunkKey, usize, u64) {
+    let key = (cell.x >> CHUNK_SHIFT, cell.y >> CHUNK_SHIFT);
+    let bit = (((cell.y & CHUNK_MASK) << CHUNK_SHIFT) | (cell.x & CHUNK_MASK)) as usize;
+    (key, bit >> 6, 1u64 << (bit & 63))
+}
+
+impl Chunk {
+    /// The cells whose bit is set in `map` (one of this chunk's maps).
+    fn cells(&self, map: &[u64; 4]) -> impl Iterator<Item = Cell> + '_ {
+        let (kx, ky) = self.key;
+        let map = *map;
+        (0..4).flat_map(move |w| {
+            let mut bits = map[w];
+            std::iter::from_fn(move || {
+                if bits == 0 {
+                    return None;
+                }
+                let b = bits.trailing_zeros() as i32 + 64 * w as i32;
+                bits &= bits - 1;
+                Some(Cell::new(
+                    (kx << CHUNK_SHIFT) | (b & CHUNK_MASK),
+                    (ky << CHUNK_SHIFT) | (b >> CHUNK_SHIFT),
+                ))
+            })
+        })
+    }
+}
+
 impl Knowledge {
+    /// The chunk holding cells of `key`, if any was written.
+    #[inline(always)]
+    fn chunk(&self, key: ChunkKey) -> Option<&Chunk> {
+        match self.last {
+            Some((k, i)) if k == key => Some(&self.chunks[i as usize]),
+            _ => self.chunk_by_hash(key),
+        }
+    }
+
+    /// [`chunk`](Knowledge::chunk) past the cache.
+    #[inline(never)]
+    fn chunk_by_hash(&self, key: ChunkKey) -> Option<&Chunk> {
+        self.index.get(&key).map(|&i| &self.chunks[i as usize])
+    }
+
+    /// The chunk holding cells of `key`, created empty if needed, and remembered as the last.
+    #[inline(always)]
+    fn chunk_mut(&mut self, key: ChunkKey) -> &mut Chunk {
+        let i = match self.last {
+            Some((k, i)) if k == key => i,
+            _ => self.chunk_index_by_hash(key),
+        };
+        &mut self.chunks[i as usize]
+    }
+
+    /// The index of the chunk of `key` (created if needed), through the hash map; it becomes
+    /// the cached last chunk.
+    #[inline(never)]
+    fn chunk_index_by_hash(&mut self, key: ChunkKey) -> u32 {
+        let chunks = &mut self.chunks;
+        let i = *self.index.entry(key).or_insert_with(|| {
+            chunks.push(Chunk {
+                key,
+                revealed: [0; 4],
+                free: [0; 4],
+                visited: [0; 4],
+            });
+            u32::try_from(chunks.len() - 1).expect("fewer than 2^32 chunks")
+        });
+        self.last = Some((key, i));
+        i
+    }
+
+    /// Visits `cell` if it is revealed free (the engine's move): one chunk lookup for the
+    /// check and the visit. Returns whether it was free.
+    #[inline]
+    fn enter(&mut self, cell: Cell) -> bool {
+        let (key, w, bit) = locate(cell);
+        let chunk = self.chunk_mut(key);
+        if chunk.revealed[w] & chunk.free[w] & bit == 0 {
+            return false;
+        }
+        if chunk.visited[w] & bit == 0 {
+            chunk.visited[w] |= bit;
+            self.visited_count += 1;
+            self.unvisited_free -= 1;
+        }
+        true
+    }
+
+    /// Which of the four neighbours of `cell` are not revealed yet: bit 0 for N, 1 for E, 2
+    /// for S, 3 for W. `cell` must be the last chunk written (the robot's cell after
+    /// [`enter`](Knowledge::enter)); away from its chunk's border this reads that one chunk.
+    #[inline]
+    fn unrevealed_around(&self, cell: Cell) -> u8 {
+        let (lx, ly) = (cell.x & CHUNK_MASK, cell.y & CHUNK_MASK);
+        if (1..CHUNK_MASK).contains(&lx) && (1..CHUNK_MASK).contains(&ly) {
+            let (key, _, _) = locate(cell);
+            if let Some(chunk) = self.chunk(key) {
+                let i = ((ly << CHUNK_SHIFT) | lx) as usize;
+                let known = |j: usize| (chunk.revealed[j >> 6] >> (j & 63)) & 1 != 0;
+                let side = 1 << CHUNK_SHIFT;
+                return u8::from(!known(i + side))
+                    | u8::from(!known(i + 1)) << 1
+                    | u8::from(!known(i - side)) << 2
+                    | u8::from(!known(i - 1)) << 3;
+            }
+        }
+        let mut mask = 0;
+        for (k, c) in cell.neighbours().into_iter().enumerate() {
+            if self.status(c).is_none() {
+                mask |= 1 << k;
+            }
+        }
+        mask
+    }
+
     /// The status of `cell` if it has been revealed: `Some(true)` free, `Some(false)` blocked.
     #[inline]
     pub fn status(&self, cell: Cell) -> Option<bool> {
-        self.status.get(&cell).copied()
+        let (key, w, bit) = locate(cell);
+        let chunk = self.chunk(key)?;
+        (chunk.revealed[w] & bit != 0).then_some(chunk.free[w] & bit != 0)
     }
 
     /// Whether `cell` is revealed and free.
@@ -74,24 +222,32 @@ impl Knowledge {
     /// Whether the robot has stood on `cell`.
     #[inline]
     pub fn is_visited(&self, cell: Cell) -> bool {
-        self.visited.contains(&cell)
+        let (key, w, bit) = locate(cell);
+        self.chunk(key).is_some_and(|c| c.visited[w] & bit != 0)
     }
 
     /// Every revealed cell with its status, in no particular order.
     pub fn revealed(&self) -> impl Iterator<Item = Reveal> + '_ {
-        self.status
-            .iter()
-            .map(|(&cell, &free)| Reveal { cell, free })
+        self.chunks.iter().flat_map(|c| {
+            c.cells(&c.revealed).map(move |cell| {
+                let (_, w, bit) = locate(cell);
+                Reveal {
+                    cell,
+                    free: c.free[w] & bit != 0,
+                }
+            })
+        })
     }
 
     /// Every revealed free cell.
     pub fn free_cells(&self) -> impl Iterator<Item = Cell> + '_ {
-        self.status.iter().filter(|(_, f)| **f).map(|(&c, _)| c)
+        // `free` bits are set only together with `revealed` ones.
+        self.chunks.iter().flat_map(|c| c.cells(&c.free))
     }
 
     /// Every visited cell, in no particular order.
     pub fn visited(&self) -> impl Iterator<Item = Cell> + '_ {
-        self.visited.iter().copied()
+        self.chunks.iter().flat_map(|c| c.cells(&c.visited))
     }
 
     /// The number of revealed free cells the robot has not visited yet.
@@ -101,24 +257,51 @@ impl Knowledge {
 
     /// The number of visited cells.
     pub fn visited_count(&self) -> usize {
-        self.visited.len()
+        self.visited_count
+    }
+
+    /// The number of revealed cells, free or blocked.
+    pub fn revealed_count(&self) -> usize {
+        self.revealed_count
     }
 
     /// Records that `cell` was revealed with status `free`. Clients that rebuild the robot's
     /// knowledge from observations call this; the engine calls it exactly once per cell.
+    #[inline]
     pub fn reveal(&mut self, cell: Cell, free: bool) {
-        if self.status.insert(cell, free).is_some() {
+        let (key, w, bit) = locate(cell);
+        let chunk = self.chunk_mut(key);
+        let before = chunk.revealed[w] & bit != 0;
+        chunk.revealed[w] |= bit;
+        // A repeated reveal overwrites the status, as a map insert would, but counts nothing.
+        if free {
+            chunk.free[w] |= bit;
+        } else {
+            chunk.free[w] &= !bit;
+        }
+        if before {
             // Revealed before (a client replaying an observation twice): nothing new.
             return;
         }
-        if free && !self.visited.contains(&cell) {
+        let visited = chunk.visited[w] & bit != 0;
+        self.revealed_count += 1;
+        if free && !visited {
             self.unvisited_free += 1;
         }
     }
 
     /// Records that the robot stood on `cell`.
+    #[inline]
     pub fn visit(&mut self, cell: Cell) {
-        if self.visited.insert(cell) && self.is_free(cell) {
+        let (key, w, bit) = locate(cell);
+        let chunk = self.chunk_mut(key);
+        if chunk.visited[w] & bit != 0 {
+            return;
+        }
+        chunk.visited[w] |= bit;
+        let free = chunk.revealed[w] & chunk.free[w] & bit != 0;
+        self.visited_count += 1;
+        if free {
             self.unvisited_free -= 1;
         }
     }
@@ -243,13 +426,12 @@ impl GridGame {
         }
         let next = self.state.position.step(dir);
         // Every neighbour of the robot is revealed, so a missing status cannot happen.
-        if !self.state.known.is_free(next) {
+        if !self.state.known.enter(next) {
             return Err(IllegalMove::Blocked(next));
         }
         self.state.position = next;
         self.state.steps += 1;
         self.state.path.push(dir);
-        self.state.known.visit(next);
         self.adversary.after_step(&self.state, &mut self.decisions);
         self.reveal_around();
         self.check_end();
@@ -268,8 +450,13 @@ impl GridGame {
     }
 
     fn reveal_around(&mut self) {
-        for cell in self.state.position.neighbours() {
-            if self.state.known.status(cell).is_none() {
+        // Mostly zero: a walk back over known ground reveals nothing.
+        let unrevealed = self.state.known.unrevealed_around(self.state.position);
+        if unrevealed == 0 {
+            return;
+        }
+        for (k, cell) in self.state.position.neighbours().into_iter().enumerate() {
+            if unrevealed & (1 << k) != 0 {
                 let free = self.adversary.is_free(cell, &self.state);
                 self.state.known.reveal(cell, free);
                 self.fresh.push(Reveal { cell, free });
@@ -326,5 +513,106 @@ impl GridGame {
     /// (every free cell adjacent to a visited cell is revealed, and all of them are visited).
     pub fn polygon(&self) -> Polygon {
         Polygon::new(self.state.known.free_cells())
+    }
+}
+
+#[cfg(test)]
+mod knowledge_tests {
+    use super::*;
+    use proptest::prelude::*;
+    use rustc_hash::FxHashMap;
+
+    /// The plain model the chunked knowledge must agree with: a map of statuses and a set of
+    /// visited cells.
+    #[derive(Default)]
+    struct Model {
+        status: FxHashMap<Cell, bool>,
+        visited: CellSet,
+        unvisited_free: usize,
+    }
+
+    impl Model {
+        fn reveal(&mut self, cell: Cell, free: bool) {
+            if self.status.insert(cell, free).is_none() && free && !self.visited.contains(&cell) {
+                self.unvisited_free += 1;
+            }
+        }
+
+        fn visit(&mut self, cell: Cell) {
+            if self.visited.insert(cell) && self.status.get(&cell) == Some(&true) {
+                self.unvisited_free -= 1;
+            }
+        }
+    }
+
+    /// Reveal, visit, or the engine's enter; at a cell; with a status.
+    fn op() -> impl Strategy<Value = (u8, i32, i32, bool)> {
+        // Coordinates straddle chunk borders on both sides of zero, where the rounding of
+        // negative coordinates matters.
+        (0u8..3, -40i32..40, -40i32..40, any::<bool>())
+    }
+
+    proptest! {
+        #[test]
+        fn chunked_knowledge_agrees_with_a_plain_map(ops in proptest::collection::vec(op(), 0..400)) {
+            let mut known = Knowledge::default();
+            let mut model = Model::default();
+            for (kind, x, y, free) in ops {
+                let cell = Cell::new(x, y);
+                match kind {
+                    0 => {
+                        // The engine reveals a cell once; clients may repeat an observation.
+                        let free = model.status.get(&cell).copied().unwrap_or(free);
+                        known.reveal(cell, free);
+                        model.reveal(cell, free);
+                    }
+                    1 => {
+                        known.visit(cell);
+                        model.visit(cell);
+                    }
+                    _ => {
+                        let free = model.status.get(&cell) == Some(&true);
+                        prop_assert_eq!(known.enter(cell), free);
+                        if free {
+                            model.visit(cell);
+                        }
+                    }
+                }
+                let expected_mask = cell
+                    .neighbours()
+                    .into_iter()
+                    .enumerate()
+                    .filter(|(_, c)| !model.status.contains_key(c))
+                    .fold(0u8, |m, (k, _)| m | 1 << k);
+                prop_assert_eq!(known.unrevealed_around(cell), expected_mask);
+                prop_assert_eq!(known.status(cell), model.status.get(&cell).copied());
+                prop_assert_eq!(known.is_visited(cell), model.visited.contains(&cell));
+            }
+            prop_assert_eq!(known.unvisited_free(), model.unvisited_free);
+            prop_assert_eq!(known.visited_count(), model.visited.len());
+            prop_assert_eq!(known.revealed_count(), model.status.len());
+            let mut revealed: Vec<(Cell, bool)> = known.revealed().map(|r| (r.cell, r.free)).collect();
+            revealed.sort();
+            let mut expected: Vec<(Cell, bool)> = model.status.iter().map(|(&c, &f)| (c, f)).collect();
+            expected.sort();
+            prop_assert_eq!(revealed, expected);
+            let mut free: Vec<Cell> = known.free_cells().collect();
+            free.sort();
+            let mut expected: Vec<Cell> = model.status.iter().filter(|e| *e.1).map(|e| *e.0).collect();
+            expected.sort();
+            prop_assert_eq!(free, expected);
+            let mut visited: Vec<Cell> = known.visited().collect();
+            visited.sort();
+            let mut expected: Vec<Cell> = model.visited.iter().copied().collect();
+            expected.sort();
+            prop_assert_eq!(visited, expected);
+            for x in -41..41 {
+                for y in [-41, -17, -16, -1, 0, 15, 16, 40] {
+                    let c = Cell::new(x, y);
+                    prop_assert_eq!(known.status(c), model.status.get(&c).copied());
+                    prop_assert_eq!(known.is_visited(c), model.visited.contains(&c));
+                }
+            }
+        }
     }
 }

@@ -1,0 +1,370 @@
+//! Load over the network stack: single-move HTTP requests and WebSocket frames against the
+//! real server, beside a trivial handler on the same server (the stack's ceiling), with the
+//! store durable (every acknowledged move fsynced, group commit) and with durability off.
+//!
+//! Run: `cargo bench --bench load` (`-- --seconds S --connections C` to change the run).
+//! Prints this machine's fsync latency, then one table per durability setting. Figures and
+//! their reading are in BENCHMARKS.md.
+
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::DefaultBodyLimit;
+use futures_util::{SinkExt, StreamExt};
+use hdrhistogram::Histogram;
+use http_body_util::{BodyExt, Full};
+use hyper_util::rt::TokioIo;
+use lowerbound::game::adversary::grid_setup;
+use lowerbound::game::grid::{Dir, GridGame, GridStatus, moves_to_string};
+use lowerbound::http::{AppState, MAX_BODY_BYTES};
+use lowerbound::live::LiveGames;
+use lowerbound::store::Store;
+use lowerbound::strategy::{Dfs, play_grid};
+use serde_json::json;
+use std::io::Write;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::net::{TcpListener, TcpStream};
+use tokio_tungstenite::tungstenite::Message;
+use tokio_util::sync::CancellationToken;
+use tokio_util::task::TaskTracker;
+
+/// The corridor the games are played on: long enough that no connection finishes its game
+/// within a run (its DFS walk has 8 q moves).
+const CORRIDOR_Q: u64 = 200_000;
+
+/// Moves per frame in the batched WebSocket run (the protocol's most per request).
+const BATCH: usize = 4096;
+
+struct Options {
+    seconds: f64,
+    connections: usize,
+}
+
+fn options() -> Options {
+    let mut o = Options {
+        seconds: 3.0,
+        connections: 32,
+    };
+    let args: Vec<String> = std::env::args().collect();
+    let mut i = 1;
+    while i < args.len() {
+        match args[i].as_str() {
+            "--seconds" => {
+                o.seconds = args[i + 1].parse().expect("--seconds takes a number");
+                i += 1;
+            }
+            "--connections" => {
+                o.connections = args[i + 1].parse().expect("--connections takes a count");
+                i += 1;
+            }
+            // `cargo bench` passes `--bench`; other flags are criterion's and ignored here.
+            _ => {}
+        }
+        i += 1;
+    }
+    o
+}
+
+/// The latencies and count of one run.
+struct Run {
+    requests: u64,
+    moves: u64,
+    elapsed: Duration,
+    latency: Histogram<u64>,
+}
+
+impl Run {
+    fn per_second(&self, n: u64) -> f64 {
+        n as f64 / self.elapsed.as_secs_f64()
+    }
+
+    fn micros(&self, q: f64) -> f64 {
+        self.latency.value_at_quantile(q) as f64 / 1000.0
+    }
+}
+
+fn merge(parts: Vec<(u64, u64, Histogram<u64>)>, elapsed: Duration) -> Run {
+    let mut latency = Histogram::<u64>::new(3).unwrap();
+    let (mut requests, mut moves) = (0, 0);
+    for (r, m, h) in parts {
+        requests += r;
+        moves += m;
+        latency.add(h).unwrap();
+    }
+    Run {
+        requests,
+        moves,
+        elapsed,
+        latency,
+    }
+}
+
+/// The DFS walk of the benchmark corridor, as one-letter moves.
+fn corridor_walk() -> Vec<Dir> {
+    let setup = grid_setup("grid/corridor-2@1", &json!({"q": CORRIDOR_Q})).unwrap();
+    let mut game = GridGame::new(setup.adversary, u64::MAX);
+    assert_eq!(play_grid(&mut game, &mut Dfs::new()), GridStatus::Finished);
+    game.state().path.clone()
+}
+
+/// fsync latency of this machine's temporary directory: 4 KiB appended and `sync_data`ed,
+/// `n` times (what a commit of the SQLite WAL costs at least).
+fn fsync_latency(dir: &std::path::Path, n: usize) -> Histogram<u64> {
+    let mut file = std::fs::File::create(dir.join("fsync-probe")).unwrap();
+    let page = [0x5au8; 4096];
+    let mut h = Histogram::<u64>::new(3).unwrap();
+    for _ in 0..n {
+        let t = Instant::now();
+        file.write_all(&page).unwrap();
+        file.sync_data().unwrap();
+        h.record(t.elapsed().as_nanos() as u64).unwrap();
+    }
+    h
+}
+
+/// The trivial handler of the ceiling: reads the body, answers a constant JSON object.
+async fn trivial(body: Bytes) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    std::hint::black_box(&body);
+    (
+        [(axum::http::header::CONTENT_TYPE, "application/json")],
+        r#"{"seq":1,"applied":1,"status":"running"}"#,
+    )
+        .into_response()
+}
+
+/// Starts the real application with the trivial route beside it (same server, same layers),
+/// on a store opened from `database_url`.
+async fn start_server(database_url: &str) -> (SocketAddr, Arc<LiveGames>, CancellationToken) {
+    let store = Store::open(database_url).await.unwrap();
+    let live = Arc::new(LiveGames::new(store));
+    let shutdown = CancellationToken::new();
+    let tournaments = lowerbound::tournament::Tournaments::new(live.clone(), shutdown.clone());
+    let state = AppState {
+        live: live.clone(),
+        shutdown: shutdown.clone(),
+        sockets: TaskTracker::new(),
+        tournaments,
+    };
+    let ceiling = Router::new()
+        .route("/bench/trivial", axum::routing::post(trivial))
+        .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+        .layer(tower_http::catch_panic::CatchPanicLayer::new());
+    let app = lowerbound::app(state).merge(ceiling);
+    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let stop = shutdown.clone();
+    tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(async move { stop.cancelled().await })
+            .await
+            .unwrap();
+    });
+    (addr, live, shutdown)
+}
+
+/// A game on the benchmark corridor: its id and token.
+async fn new_game(live: &LiveGames) -> (String, String) {
+    let created = live
+        .create(
+            "grid/corridor-2@1".into(),
+            json!({"q": CORRIDOR_Q}),
+            Some(1),
+            None,
+            None,
+        )
+        .await
+        .unwrap();
+    (created.id, created.token)
+}
+
+/// `connections` keep-alive HTTP/1.1 connections, each posting one request after the other
+/// for `seconds`: to the trivial route (`game` = None) or single moves of its own game.
+async fn http_run(
+    addr: SocketAddr,
+    games: &[(String, String)],
+    walk: &Arc<Vec<Dir>>,
+    seconds: f64,
+    trivial_route: bool,
+) -> Run {
+    let deadline = Instant::now() + Duration::from_secs_f64(seconds);
+    let start = Instant::now();
+    let mut tasks = Vec::new();
+    for (id, token) in games.iter().cloned() {
+        let walk = walk.clone();
+        tasks.push(tokio::spawn(async move {
+            let stream = TcpStream::connect(addr).await.unwrap();
+            stream.set_nodelay(true).unwrap();
+            let (mut sender, conn) = hyper::client::conn::http1::handshake(TokioIo::new(stream))
+                .await
+                .unwrap();
+            tokio::spawn(conn);
+            let uri = if trivial_route {
+                "/bench/trivial".to_string()
+            } else {
+                format!("/v1/games/{id}/moves")
+            };
+            let auth = format!("Bearer {token}");
+            let mut h = Histogram::<u64>::new(3).unwrap();
+            let mut seq = 0u64;
+            while Instant::now() < deadline {
+                let body = format!(
+                    r#"{{"seq":{seq},"moves":"{}"}}"#,
+                    walk[seq as usize].letter()
+                );
+                let request = hyper::Request::post(uri.as_str())
+                    .header("host", "127.0.0.1")
+                    .header("content-type", "application/json")
+                    .header("authorization", auth.as_str())
+                    .body(Full::new(Bytes::from(body)))
+                    .unwrap();
+                let t = Instant::now();
+                let response = sender.send_request(request).await.unwrap();
+                let status = response.status();
+                let body = response.into_body().collect().await.unwrap().to_bytes();
+                h.record(t.elapsed().as_nanos() as u64).unwrap();
+                assert_eq!(status, 200, "{}", String::from_utf8_lossy(&body));
+                seq += 1;
+            }
+            (seq, seq, h)
+        }));
+    }
+    let mut parts = Vec::new();
+    for t in tasks {
+        parts.push(t.await.unwrap());
+    }
+    merge(parts, start.elapsed())
+}
+
+/// `connections` WebSockets, each sending one frame of `batch` moves of its own game, waiting
+/// for the reply, and again, for `seconds` (bounded: one frame in flight per socket).
+async fn ws_run(
+    addr: SocketAddr,
+    games: &[(String, String)],
+    walk: &Arc<Vec<Dir>>,
+    seconds: f64,
+    batch: usize,
+) -> Run {
+    let deadline = Instant::now() + Duration::from_secs_f64(seconds);
+    let start = Instant::now();
+    let mut tasks = Vec::new();
+    for (id, token) in games.iter().cloned() {
+        let walk = walk.clone();
+        tasks.push(tokio::spawn(async move {
+            let url = format!("ws://{addr}/v1/games/{id}/ws?token={token}");
+            let (mut socket, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+            let mut h = Histogram::<u64>::new(3).unwrap();
+            let (mut seq, mut moves) = (0u64, 0usize);
+            while Instant::now() < deadline && moves + batch <= walk.len() {
+                let letters = moves_to_string(&walk[moves..moves + batch]);
+                let frame = format!(r#"{{"type":"move","seq":{seq},"moves":"{letters}"}}"#);
+                let t = Instant::now();
+                socket.send(Message::text(frame)).await.unwrap();
+                let reply = loop {
+                    match socket.next().await.unwrap().unwrap() {
+                        Message::Text(text) => break text,
+                        _ => continue,
+                    }
+                };
+                h.record(t.elapsed().as_nanos() as u64).unwrap();
+                assert!(
+                    reply.as_str().contains(r#""type":"observation""#),
+                    "{reply}"
+                );
+                seq += 1;
+                moves += batch;
+            }
+            let _ = socket.close(None).await;
+            (seq, moves as u64, h)
+        }));
+    }
+    let mut parts = Vec::new();
+    for t in tasks {
+        parts.push(t.await.unwrap());
+    }
+    merge(parts, start.elapsed())
+}
+
+fn row(name: &str, run: &Run, ceiling: Option<&Run>) {
+    let rate = run.per_second(run.requests);
+    let ratio = ceiling
+        .map(|c| format!("{:.0}%", 100.0 * rate / c.per_second(c.requests)))
+        .unwrap_or_else(|| "-".into());
+    println!(
+        "| {name} | {:.0} | {:.0} | {ratio} | {:.0} | {:.0} | {:.0} |",
+        rate,
+        run.per_second(run.moves),
+        run.micros(0.5),
+        run.micros(0.99),
+        run.micros(0.999),
+    );
+}
+
+fn main() {
+    let o = options();
+    let dir = tempfile::tempdir().unwrap();
+    let fsync = fsync_latency(dir.path(), 300);
+    println!(
+        "fsync latency (4 KiB append + fdatasync, 300 times): p50 {:.0} us, p99 {:.0} us, mean {:.0} us",
+        fsync.value_at_quantile(0.5) as f64 / 1000.0,
+        fsync.value_at_quantile(0.99) as f64 / 1000.0,
+        fsync.mean() / 1000.0
+    );
+    let walk = Arc::new(corridor_walk());
+    // The server gets the machine's worker threads; the load generator runs on its own
+    // single thread so that it cannot starve the server of more than one core.
+    let server = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let client = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    for (label, sync) in [
+        ("durable (synchronous=full)", "full"),
+        ("durability off (synchronous=off)", "off"),
+    ] {
+        let url = format!(
+            "sqlite://{}?mode=rwc&synchronous={sync}",
+            dir.path().join(format!("load-{sync}.db")).display()
+        );
+        let (addr, live, shutdown) = server.block_on(start_server(&url));
+        let games_for = |n: usize| -> Vec<(String, String)> {
+            server.block_on(async {
+                let mut games = Vec::new();
+                for _ in 0..n {
+                    games.push(new_game(&live).await);
+                }
+                games
+            })
+        };
+        println!();
+        println!(
+            "{label}; {} connections, {} s per row",
+            o.connections, o.seconds
+        );
+        println!();
+        println!("| run | requests/s | moves/s | of ceiling | p50 us | p99 us | p99.9 us |");
+        println!("|---|---|---|---|---|---|---|");
+        let games = games_for(o.connections);
+        let ceiling = client.block_on(http_run(addr, &games, &walk, o.seconds, true));
+        row("HTTP trivial handler (ceiling)", &ceiling, None);
+        let moves = client.block_on(http_run(addr, &games, &walk, o.seconds, false));
+        row("HTTP single move", &moves, Some(&ceiling));
+        let games = games_for(o.connections);
+        let single = client.block_on(ws_run(addr, &games, &walk, o.seconds, 1));
+        row("WebSocket single-move frames", &single, None);
+        let games = games_for(o.connections);
+        let batched = client.block_on(ws_run(addr, &games, &walk, o.seconds, BATCH));
+        row(
+            &format!("WebSocket frames of {BATCH} moves"),
+            &batched,
+            None,
+        );
+        shutdown.cancel();
+        server.block_on(async { live.store().close().await });
+    }
+    let _ = std::io::stdout().flush();
+}
