@@ -7,7 +7,8 @@
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::adversary::map::BUNDLED_MAPS;
-use lowerbound::game::grid::{Dir, GridGame, GridStatus, grid_result};
+use lowerbound::game::engine::{Game, GameSpec};
+use lowerbound::game::grid::{Dir, GridGame, GridStatus, grid_result, moves_to_string};
 use lowerbound::game::line::{LineCommand, LineGame, Side, Status};
 use lowerbound::strategy::line::{geometric_values, turn_points};
 use lowerbound::strategy::{Dfs, GridStrategy, SmartDfs, play_grid};
@@ -162,5 +163,50 @@ fn certify_benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, grid_benches, line_benches, certify_benches);
+/// What one batched request costs lowerbound's own code (no network, no store): parse 4096
+/// moves, apply them, build the observation JSON and serialise it, on the corridor.
+fn request_benches(c: &mut Criterion) {
+    let params = json!({"q": 200_000});
+    let walk = recorded_walk("grid/corridor-2@1", &params, &mut Dfs::new());
+    let spec = GameSpec {
+        adversary: "grid/corridor-2@1".into(),
+        params,
+        seed: 1,
+        max_steps: None,
+    };
+    let batches: Vec<Value> = walk[..40 * 4096]
+        .chunks(4096)
+        .map(|c| Value::String(moves_to_string(c)))
+        .collect();
+    let mut group = c.benchmark_group("request path, corridor q=200000");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(40 * 4096));
+    group.bench_function("40 requests of 4096 moves with their observations", |b| {
+        b.iter_batched(
+            || Game::create(&spec).unwrap().0,
+            |mut game| {
+                game.take_observation();
+                let mut bytes = 0;
+                for moves in &batches {
+                    let parsed = game.parse_moves(moves).unwrap();
+                    assert!(game.apply(&parsed).illegal.is_none());
+                    bytes += serde_json::to_string(&game.take_observation())
+                        .unwrap()
+                        .len();
+                }
+                black_box(bytes)
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    grid_benches,
+    line_benches,
+    certify_benches,
+    request_benches
+);
 criterion_main!(benches);

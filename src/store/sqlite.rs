@@ -225,22 +225,38 @@ async fn write_appends(mut conn: SqliteConnection, mut queue: mpsc::UnboundedRec
     }
 }
 
-/// Commits `group` in one transaction, each append in its own savepoint, and answers every
-/// append: its own error if its statements failed, the commit's if the commit failed.
+/// Commits `group` in one transaction and answers every append. The moves go in as one
+/// multi-row `INSERT` (each statement is a round trip to SQLite's worker thread, which is
+/// what a group costs, not the rows); should that fail, each append is retried in its own
+/// savepoint, so a bad append gets its own error and the rest of the group still commits.
 async fn commit_group(conn: &mut SqliteConnection, group: &mut Vec<Append>) {
     let mut tx = match conn.begin().await {
         Ok(tx) => tx,
         Err(e) => return fail_all(group.drain(..), e),
     };
-    let mut written = Vec::with_capacity(group.len());
-    for append in group.drain(..) {
-        match write_one(&mut tx, &append).await {
-            Ok(()) => written.push(append),
-            Err(e) => {
-                let _ = append.done.send(Err(e));
+    let written: Vec<Append> = match write_all(&mut tx, group).await {
+        Ok(()) => group.drain(..).collect(),
+        Err(_) => {
+            // Undo the partial group, then isolate the failing appends one by one.
+            if let Err(e) = tx.rollback().await {
+                return fail_all(group.drain(..), e);
             }
+            tx = match conn.begin().await {
+                Ok(tx) => tx,
+                Err(e) => return fail_all(group.drain(..), e),
+            };
+            let mut written = Vec::with_capacity(group.len());
+            for append in group.drain(..) {
+                match write_one(&mut tx, &append).await {
+                    Ok(()) => written.push(append),
+                    Err(e) => {
+                        let _ = append.done.send(Err(e));
+                    }
+                }
+            }
+            written
         }
-    }
+    };
     match tx.commit().await {
         Ok(()) => {
             for append in written {
@@ -249,6 +265,31 @@ async fn commit_group(conn: &mut SqliteConnection, group: &mut Vec<Append>) {
         }
         Err(e) => fail_all(written.into_iter(), e),
     }
+}
+
+/// Every append of the group: one `INSERT` of all moves, then each ending's `UPDATE`.
+async fn write_all(conn: &mut SqliteConnection, group: &[Append]) -> Result<(), sqlx::Error> {
+    let mut insert = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
+        "INSERT INTO moves (game_id, seq, moves, applied) ",
+    );
+    insert.push_values(group, |mut row, a| {
+        row.push_bind(&a.game_id)
+            .push_bind(a.seq)
+            .push_bind(&a.moves)
+            .push_bind(a.applied);
+    });
+    insert.build().execute(&mut *conn).await?;
+    for a in group {
+        if let Some((status, result)) = &a.ending {
+            sqlx::query("UPDATE games SET status = ?, result = ? WHERE id = ?")
+                .bind(*status)
+                .bind(result)
+                .bind(&a.game_id)
+                .execute(&mut *conn)
+                .await?;
+        }
+    }
+    Ok(())
 }
 
 /// One append's statements inside a savepoint, rolled back on failure so the group goes on.
