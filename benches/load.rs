@@ -191,8 +191,8 @@ async fn http_run(
     let deadline = Instant::now() + Duration::from_secs_f64(seconds);
     let start = Instant::now();
     let mut tasks = Vec::new();
-    for (id, token) in games.iter().cloned() {
-        let walk = walk.clone();
+    for (id, token) in games {
+        let (id, token, walk) = (id.clone(), token.clone(), walk.clone());
         tasks.push(tokio::spawn(async move {
             let stream = TcpStream::connect(addr).await.unwrap();
             stream.set_nodelay(true).unwrap();
@@ -249,8 +249,8 @@ async fn ws_run(
     let deadline = Instant::now() + Duration::from_secs_f64(seconds);
     let start = Instant::now();
     let mut tasks = Vec::new();
-    for (id, token) in games.iter().cloned() {
-        let walk = walk.clone();
+    for (id, token) in games {
+        let (id, token, walk) = (id.clone(), token.clone(), walk.clone());
         tasks.push(tokio::spawn(async move {
             let url = format!("ws://{addr}/v1/games/{id}/ws?token={token}");
             let (mut socket, _) = tokio_tungstenite::connect_async(url).await.unwrap();

@@ -235,7 +235,7 @@ async fn commit_group(conn: &mut SqliteConnection, group: &mut Vec<Append>) {
         Err(e) => return fail_all(group.drain(..), e),
     };
     let written: Vec<Append> = match write_all(&mut tx, group).await {
-        Ok(()) => group.drain(..).collect(),
+        Ok(()) => std::mem::take(group),
         Err(_) => {
             // Undo the partial group, then isolate the failing appends one by one.
             if let Err(e) = tx.rollback().await {
@@ -340,6 +340,105 @@ impl std::error::Error for GroupCommitError {}
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::game::engine::GameStatus;
+    use serde_json::json;
+
+    fn record(id: &str) -> GameRecord {
+        GameRecord {
+            id: id.into(),
+            adversary: "grid/corridor-2@1".into(),
+            params: json!({"q": 4}),
+            seed: 1,
+            max_steps: None,
+            token_hash: [7; 32],
+            player: None,
+            status: GameStatus::Running,
+            result: None,
+        }
+    }
+
+    fn moves(seq: u64) -> MoveRecord {
+        MoveRecord {
+            seq,
+            moves: json!("E"),
+            applied: 1,
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn concurrent_appends_share_commits_and_a_bad_one_fails_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}?mode=rwc", dir.path().join("g.db").display());
+        let store = SqliteStore::open(&url).await.unwrap();
+        let games: Vec<String> = (0..40).map(|i| format!("game{i}")).collect();
+        for id in &games {
+            store.create_game(&record(id)).await.unwrap();
+        }
+        for id in &games {
+            store.append_move(id, &moves(0), None).await.unwrap();
+        }
+        // All at once, so that they queue behind each other's commits: seq 1 for every game,
+        // plus a second seq 1 for game0 (a primary-key clash) and a move of a game that does
+        // not exist (a foreign-key failure).
+        let mut tasks = Vec::new();
+        for (i, id) in games.iter().enumerate() {
+            let (store, id) = (store.clone(), id.clone());
+            let ending = (i == 5).then(|| Ending {
+                status: GameStatus::Finished,
+                result: json!({"ratio": "1"}),
+            });
+            tasks.push(tokio::spawn(async move {
+                store.append_move(&id, &moves(1), ending.as_ref()).await
+            }));
+        }
+        let clash = {
+            let store = store.clone();
+            tokio::spawn(async move { store.append_move("game0", &moves(1), None).await })
+        };
+        let orphan = {
+            let store = store.clone();
+            tokio::spawn(async move { store.append_move("nobody", &moves(0), None).await })
+        };
+        let results: Vec<bool> = futures_join(tasks).await;
+        let clash_ok = clash.await.unwrap().is_ok();
+        assert!(
+            orphan.await.unwrap().is_err(),
+            "a move of no game is refused"
+        );
+        // Exactly one of the two seq-1 appends of game0 committed; every other game's did.
+        assert_eq!(
+            results.iter().filter(|ok| !**ok).count() + usize::from(!clash_ok),
+            1
+        );
+        assert!(results[1..].iter().all(|ok| *ok));
+        for (i, id) in games.iter().enumerate() {
+            let (game, stored) = store.load_game(id).await.unwrap().unwrap();
+            assert_eq!(stored.iter().map(|m| m.seq).collect::<Vec<_>>(), vec![0, 1]);
+            let expected = if i == 5 {
+                GameStatus::Finished
+            } else {
+                GameStatus::Running
+            };
+            assert_eq!(game.status, expected, "{id}");
+        }
+        assert!(store.load_game("nobody").await.unwrap().is_none());
+        store.close().await;
+        let after = store.append_move("game1", &moves(2), None).await;
+        assert!(
+            after.is_err(),
+            "appends after close are refused, not lost silently"
+        );
+    }
+
+    async fn futures_join(
+        tasks: Vec<tokio::task::JoinHandle<Result<(), StoreError>>>,
+    ) -> Vec<bool> {
+        let mut out = Vec::new();
+        for t in tasks {
+            out.push(t.await.unwrap().is_ok());
+        }
+        out
+    }
 
     #[test]
     fn the_synchronous_parameter_is_ours_and_the_rest_goes_to_sqlx() {

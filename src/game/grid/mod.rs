@@ -51,18 +51,41 @@ pub struct Reveal {
 /// hits the cache; and unlike one bitmap over the bounding box, memory stays proportional to
 /// the cells seen even on polygons that wander diagonally (a staircase has a bounding box
 /// quadratic in its length).
-#[derive(Clone, Debug, Default)]
+///
+/// The fields are kept small (u32 counts, a sentinel instead of an `Option`): the knowledge is
+/// inline in every grid game.
+#[derive(Clone, Debug)]
 pub struct Knowledge {
     /// The chunks, in the order they were first touched.
     chunks: Vec<Chunk>,
     /// Chunk coordinates to their index in `chunks`.
     index: rustc_hash::FxHashMap<ChunkKey, u32>,
-    /// The chunk last written (`index` of it), so that the next write near it skips the hash.
-    last: Option<(ChunkKey, u32)>,
-    revealed_count: usize,
-    visited_count: usize,
+    /// The chunk last written, so that the next access near it skips the hash; [`NO_CHUNK`]
+    /// before the first write.
+    last_key: ChunkKey,
+    /// The index in `chunks` of `last_key`.
+    last_index: u32,
+    revealed_count: u32,
+    visited_count: u32,
     /// Revealed free cells not yet visited; zero (with the robot home) ends the game.
-    unvisited_free: usize,
+    unvisited_free: u32,
+}
+
+/// A key no chunk has (chunk coordinates are cell coordinates divided by 16).
+const NO_CHUNK: ChunkKey = (i32::MIN, i32::MIN);
+
+impl Default for Knowledge {
+    fn default() -> Knowledge {
+        Knowledge {
+            chunks: Vec::new(),
+            index: Default::default(),
+            last_key: NO_CHUNK,
+            last_index: 0,
+            revealed_count: 0,
+            visited_count: 0,
+            unvisited_free: 0,
+        }
+    }
 }
 
 /// Coordinates of a chunk: a cell's coordinates divided by 16, rounded down.
@@ -115,9 +138,10 @@ impl Knowledge {
     /// The chunk holding cells of `key`, if any was written.
     #[inline(always)]
     fn chunk(&self, key: ChunkKey) -> Option<&Chunk> {
-        match self.last {
-            Some((k, i)) if k == key => Some(&self.chunks[i as usize]),
-            _ => self.chunk_by_hash(key),
+        if self.last_key == key {
+            Some(&self.chunks[self.last_index as usize])
+        } else {
+            self.chunk_by_hash(key)
         }
     }
 
@@ -130,9 +154,10 @@ impl Knowledge {
     /// The chunk holding cells of `key`, created empty if needed, and remembered as the last.
     #[inline(always)]
     fn chunk_mut(&mut self, key: ChunkKey) -> &mut Chunk {
-        let i = match self.last {
-            Some((k, i)) if k == key => i,
-            _ => self.chunk_index_by_hash(key),
+        let i = if self.last_key == key {
+            self.last_index
+        } else {
+            self.chunk_index_by_hash(key)
         };
         &mut self.chunks[i as usize]
     }
@@ -151,7 +176,7 @@ impl Knowledge {
             });
             u32::try_from(chunks.len() - 1).expect("fewer than 2^32 chunks")
         });
-        self.last = Some((key, i));
+        (self.last_key, self.last_index) = (key, i);
         i
     }
 
@@ -252,17 +277,17 @@ impl Knowledge {
 
     /// The number of revealed free cells the robot has not visited yet.
     pub fn unvisited_free(&self) -> usize {
-        self.unvisited_free
+        self.unvisited_free as usize
     }
 
     /// The number of visited cells.
     pub fn visited_count(&self) -> usize {
-        self.visited_count
+        self.visited_count as usize
     }
 
     /// The number of revealed cells, free or blocked.
     pub fn revealed_count(&self) -> usize {
-        self.revealed_count
+        self.revealed_count as usize
     }
 
     /// Records that `cell` was revealed with status `free`. Clients that rebuild the robot's
