@@ -1,13 +1,22 @@
 //! Tournaments end to end: house bots agree with the theory, a pull entrant plays its games
-//! through the ordinary move endpoint, and a restart in the middle changes nothing.
+//! through the ordinary move endpoint, webhook entrants play (and fail) over HTTP, the
+//! organiser cancels, the CLI prints what the API has, a restart in the middle changes
+//! nothing, and two instances on one PostgreSQL share a tournament.
 
 mod common;
 
+use axum::Json;
+use axum::extract::State;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use axum::routing::post;
 use common::{TestApp, assert_problem};
 use lowerbound::client::smoke::check;
-use lowerbound::client::strategy_for;
+use lowerbound::client::{JsonStrategy, ratio_text, strategy_for};
 use reqwest::Method;
 use serde_json::{Value, json};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 async fn create(app: &TestApp, spec: Value) -> Value {
@@ -314,4 +323,487 @@ async fn a_restart_in_the_middle_ends_with_the_same_leaderboard() {
     wait_finished(&app, &id).await;
     assert_eq!(without_game_ids(&board(&app, &id).await), expected);
     app.stop().await;
+}
+
+/// Serves `router` on a free loopback port and returns its base URL.
+async fn serve(router: axum::Router) -> String {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let url = format!("http://{}", listener.local_addr().unwrap());
+    tokio::spawn(async move {
+        axum::serve(listener, router).await.unwrap();
+    });
+    url
+}
+
+/// A webhook entrant: DFS per game, each `seq` answered once and the same answer given again
+/// to a retry, as the protocol asks of a webhook.
+#[derive(Default)]
+struct DfsHook {
+    strategies: HashMap<String, Box<dyn JsonStrategy>>,
+    answers: HashMap<(String, u64), Value>,
+    asked: HashMap<(String, u64), u32>,
+}
+
+type SharedHook = Arc<Mutex<DfsHook>>;
+
+/// Fails the first request for every seq = 1 (mod 3) with a 500, and answers the first
+/// request for every seq = 2 (mod 5) only after the server's timeout: both are retried, and
+/// a retry must not apply the moves twice.
+async fn flaky_dfs(State(hook): State<SharedHook>, Json(req): Json<Value>) -> Response {
+    let game = req["game"].as_str().unwrap().to_string();
+    let seq = req["seq"].as_u64().unwrap();
+    let (asked, moves) = {
+        let mut h = hook.lock().unwrap();
+        let asked = {
+            let n = h.asked.entry((game.clone(), seq)).or_insert(0);
+            *n += 1;
+            *n
+        };
+        let moves = match h.answers.get(&(game.clone(), seq)) {
+            Some(m) => m.clone(),
+            None => {
+                let strategy = h.strategies.entry(game.clone()).or_insert_with(|| {
+                    let mut s =
+                        strategy_for("dfs", req["adversary"].as_str().unwrap(), None).unwrap();
+                    s.start(&req).unwrap();
+                    s
+                });
+                let m = strategy.moves(&req["observation"]).expect("DFS has a move");
+                h.answers.insert((game.clone(), seq), m.clone());
+                m
+            }
+        };
+        (asked, moves)
+    };
+    if asked == 1 && seq % 3 == 1 {
+        return (StatusCode::INTERNAL_SERVER_ERROR, "try again").into_response();
+    }
+    if asked == 1 && seq % 5 == 2 {
+        tokio::time::sleep(Duration::from_millis(600)).await;
+    }
+    Json(json!({"seq": seq, "moves": moves})).into_response()
+}
+
+async fn tournament_games(app: &TestApp, id: &str) -> Vec<Value> {
+    let (st, _, g) = app.get(&format!("/v1/tournaments/{id}/games")).await;
+    assert_eq!(st, 200, "{g}");
+    g["games"].as_array().unwrap().clone()
+}
+
+fn row<'a>(board: &'a Value, entrant: &str) -> &'a Value {
+    board["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["entrant"] == entrant)
+        .unwrap_or_else(|| panic!("no row {entrant}: {board}"))
+}
+
+#[tokio::test]
+async fn a_webhook_entrant_plays_dfs_to_the_end_and_retries_apply_nothing_twice() {
+    let hook = SharedHook::default();
+    let url = serve(
+        axum::Router::new()
+            .route("/play", post(flaky_dfs))
+            .with_state(hook.clone()),
+    )
+    .await;
+    let app = TestApp::start().await;
+    let t = create(
+        &app,
+        json!({"name": "webhook", "webhook_timeout_ms": 300, "webhook_attempts": 3,
+               "entrants": [{"name": "hook", "version": "1", "kind": "webhook",
+                             "url": format!("{url}/play")},
+                            entrant("dfs", "dfs")],
+               "cells": [{"adversary": "grid/corridor-2@1", "params": {"q": 3}},
+                         {"adversary": "grid/map@1", "params": {"map": "empty-8-8"}}]}),
+    )
+    .await;
+    // Only pull entrants get a secret.
+    assert_eq!(t["entrant_tokens"], json!({}));
+    let id = t["id"].as_str().unwrap();
+    wait_finished(&app, id).await;
+    let b = board(&app, id).await;
+    let hook_row = row(&b, "hook@1");
+    let dfs_row = row(&b, "dfs@1");
+    assert_eq!(hook_row["forfeits"], 0, "{b}");
+    assert_eq!(hook_row["games"], 2, "{b}");
+    assert!(hook_row["forfeit_reason"].is_null(), "{b}");
+    let games = tournament_games(&app, id).await;
+    for cell in 0..2 {
+        let of = |entrant: &str| {
+            games
+                .iter()
+                .find(|g| g["entrant"] == entrant && g["cell"] == cell)
+                .unwrap()
+                .clone()
+        };
+        let (h, d) = (of("hook@1"), of("dfs@1"));
+        assert_eq!(h["status"], "finished", "{h}");
+        assert_eq!(h["kind"], "webhook");
+        let (_, _, hr) = app
+            .get(&format!("/v1/games/{}/result", h["game"].as_str().unwrap()))
+            .await;
+        let (_, _, dr) = app
+            .get(&format!("/v1/games/{}/result", d["game"].as_str().unwrap()))
+            .await;
+        // The certified result checks, and it is exactly what the same DFS gets in process:
+        // a move applied twice would have changed the walk.
+        assert!(check("dfs", &hr).is_empty(), "{hr}");
+        assert_eq!(hr["steps"], dr["steps"], "{hr} vs {dr}");
+        assert_eq!(hr["ratio"], dr["ratio"]);
+        assert_eq!(h["ratio"], hr["ratio"]);
+        assert_eq!(
+            hook_row["per_cell"][cell]["worst"],
+            dfs_row["per_cell"][cell]["worst"]
+        );
+        // Every request number was asked for and applied exactly once; the flaky ones were
+        // asked twice.
+        let game_id = h["game"].as_str().unwrap();
+        let (_, _, g) = app.get(&format!("/v1/games/{game_id}")).await;
+        let applied = g["seq"].as_u64().unwrap();
+        let hook = hook.lock().unwrap();
+        let asked: Vec<(u64, u32)> = hook
+            .asked
+            .iter()
+            .filter(|((gid, _), _)| gid == game_id)
+            .map(|((_, seq), n)| (*seq, *n))
+            .collect();
+        assert_eq!(
+            asked.len() as u64,
+            applied,
+            "one request number per move request"
+        );
+        assert!(applied > 5, "a real game: {applied} move requests");
+        for (seq, n) in asked {
+            assert!(seq < applied);
+            let expected = if seq % 3 == 1 || seq % 5 == 2 { 2 } else { 1 };
+            assert_eq!(n, expected, "seq {seq} was asked {n} times");
+        }
+    }
+    app.stop().await;
+}
+
+async fn fails(State(calls): State<Arc<Mutex<u32>>>) -> Response {
+    *calls.lock().unwrap() += 1;
+    (StatusCode::INTERNAL_SERVER_ERROR, "broken").into_response()
+}
+
+async fn garbage() -> Response {
+    (StatusCode::OK, "<html>hello</html>").into_response()
+}
+
+async fn slow() -> Response {
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    (StatusCode::OK, "too late").into_response()
+}
+
+async fn wrong_seq(Json(req): Json<Value>) -> Response {
+    Json(json!({"seq": req["seq"].as_u64().unwrap() + 7, "moves": "E"})).into_response()
+}
+
+async fn bad_moves(Json(req): Json<Value>) -> Response {
+    Json(json!({"seq": req["seq"], "moves": "go north"})).into_response()
+}
+
+#[tokio::test]
+async fn failing_webhooks_forfeit_with_their_reason_and_rank_last() {
+    let calls = Arc::new(Mutex::new(0u32));
+    let url = serve(
+        axum::Router::new()
+            .route("/fail", post(fails))
+            .with_state(calls.clone())
+            .route("/garbage", post(garbage))
+            .route("/slow", post(slow))
+            .route("/wrong-seq", post(wrong_seq))
+            .route("/bad-moves", post(bad_moves)),
+    )
+    .await;
+    let hook = |name: &str, path: &str| json!({"name": name, "version": "1", "kind": "webhook", "url": format!("{url}{path}")});
+    let app = TestApp::start().await;
+    let t = create(
+        &app,
+        json!({"name": "failing", "webhook_timeout_ms": 150, "webhook_attempts": 2,
+               "concurrency": 6,
+               "entrants": [entrant("dfs", "dfs"), hook("fails", "/fail"),
+                            hook("garbage", "/garbage"), hook("slow", "/slow"),
+                            hook("wrongseq", "/wrong-seq"), hook("badmoves", "/bad-moves"),
+                            hook("nobody", "/nothing-here")],
+               "cells": [{"adversary": "grid/corridor-2@1", "params": {"q": 3}}]}),
+    )
+    .await;
+    let id = t["id"].as_str().unwrap();
+    let done = wait_finished(&app, id).await;
+    assert_eq!(done["progress"]["forfeit"], 6, "{done}");
+    let b = board(&app, id).await;
+    assert_sorted(&b);
+    assert_eq!(b["rows"][0]["entrant"], "dfs@1", "{b}");
+    let expect = [
+        (
+            "fails@1",
+            "the webhook failed 2 times in a row at seq 0; the last time answered HTTP 500",
+        ),
+        ("garbage@1", "the webhook answered nonsense at seq 0"),
+        (
+            "slow@1",
+            "the webhook failed 2 times in a row at seq 0; the last time did not answer within 150 ms",
+        ),
+        (
+            "wrongseq@1",
+            "the webhook answered nonsense at seq 0: the answer is for seq 7, but seq 0 was asked",
+        ),
+        (
+            "badmoves@1",
+            "the webhook answered nonsense at seq 0: its moves do not parse",
+        ),
+        ("nobody@1", "answered HTTP 404"),
+    ];
+    let games = tournament_games(&app, id).await;
+    for (entrant, says) in expect {
+        let r = row(&b, entrant);
+        assert_eq!(r["forfeits"], 1, "{r}");
+        assert!(r["worst"].is_null(), "{r}");
+        let reason = r["forfeit_reason"].as_str().unwrap();
+        assert!(reason.contains(says), "{entrant}: {reason}");
+        let g = games.iter().find(|g| g["entrant"] == entrant).unwrap();
+        assert_eq!(g["status"], "forfeit");
+        assert!(g["reason"].as_str().unwrap().contains(says), "{g}");
+        // The reason names the game, an ordinary game anyone can look at.
+        assert!(reason.contains(g["game"].as_str().unwrap()), "{reason}");
+    }
+    // One request and one retry, then the forfeit.
+    assert_eq!(*calls.lock().unwrap(), 2);
+    let (_, _, csv) = app
+        .get(&format!("/v1/tournaments/{id}/leaderboard?format=csv"))
+        .await;
+    assert!(csv.as_str().unwrap().contains("answered HTTP 500"), "{csv}");
+    app.stop().await;
+}
+
+#[tokio::test]
+async fn the_organiser_cancels_and_results_so_far_stay() {
+    let app = TestApp::start().await;
+    let seeds: Vec<u64> = (0..40).collect();
+    let t = create(
+        &app,
+        json!({"name": "cancel", "concurrency": 1, "seeds": seeds,
+               "entrants": [entrant("dfs", "dfs"), {"name": "p", "version": "1", "kind": "pull"}],
+               "cells": [{"adversary": "grid/map@1", "params": {"map": "maze-32-32-2"}}]}),
+    )
+    .await;
+    let id = t["id"].as_str().unwrap();
+    let organiser = t["token"].as_str().unwrap();
+    let pull = t["entrant_tokens"]["p@1"].as_str().unwrap();
+    let start = Instant::now();
+    loop {
+        let (_, _, s) = app.get(&format!("/v1/tournaments/{id}")).await;
+        if s["progress"]["finished"].as_u64().unwrap() >= 2 {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "{s}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let path = format!("/v1/tournaments/{id}/cancel");
+    let r = app.call(Method::POST, &path, None, None).await;
+    assert_problem(&r, 401, "unauthorized");
+    let r = app.call(Method::POST, &path, None, Some(pull)).await;
+    assert_problem(&r, 401, "unauthorized");
+    let r = app
+        .call(
+            Method::POST,
+            "/v1/tournaments/nope/cancel",
+            None,
+            Some(organiser),
+        )
+        .await;
+    assert_problem(&r, 404, "tournament_not_found");
+    let (_, _, s) = app.get(&format!("/v1/tournaments/{id}")).await;
+    assert_eq!(s["status"], "running", "a refused cancel changes nothing");
+
+    let (st, _, cancelled) = app.call(Method::POST, &path, None, Some(organiser)).await;
+    assert_eq!(st, 200, "{cancelled}");
+    assert_eq!(cancelled["status"], "cancelled");
+    let p = &cancelled["progress"];
+    assert_eq!(p["pending"], 0, "{p}");
+    assert_eq!(p["playing"], 0, "{p}");
+    let finished = p["finished"].as_u64().unwrap();
+    assert!(finished >= 2, "{p}");
+    assert_eq!(
+        finished + p["forfeit"].as_u64().unwrap() + p["cancelled"].as_u64().unwrap(),
+        80,
+        "{p}"
+    );
+    assert!(
+        p["cancelled"].as_u64().unwrap() >= 40,
+        "every pull game at least: {p}"
+    );
+    // Nothing moves afterwards: no game is handed out, none started, none played on.
+    let before = tournament_games(&app, id).await;
+    let seen = game_seqs(&app, &before).await;
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    let after = tournament_games(&app, id).await;
+    assert_eq!(before, after);
+    assert_eq!(seen, game_seqs(&app, &after).await);
+    let (st, _, next) = app
+        .call(
+            Method::POST,
+            &format!("/v1/tournaments/{id}/next"),
+            None,
+            Some(pull),
+        )
+        .await;
+    assert_eq!(st, 200);
+    assert!(next["game"].is_null(), "{next}");
+    // The results so far are kept and ranked.
+    let b = board(&app, id).await;
+    assert_eq!(row(&b, "dfs@1")["games"].as_u64().unwrap(), finished);
+    assert!(row(&b, "dfs@1")["worst"].is_object(), "{b}");
+    // Cancelling again is harmless.
+    let (st, _, again) = app.call(Method::POST, &path, None, Some(organiser)).await;
+    assert_eq!(st, 200);
+    assert_eq!(again["status"], "cancelled");
+    assert_eq!(again["progress"], cancelled["progress"]);
+    app.stop().await;
+}
+
+/// The ordinary games of these tournament games with their move request counts.
+async fn game_seqs(app: &TestApp, games: &[Value]) -> Vec<(Value, Value)> {
+    let mut out = Vec::new();
+    for g in games.iter().filter(|g| !g["game"].is_null()) {
+        let (_, _, s) = app
+            .get(&format!("/v1/games/{}", g["game"].as_str().unwrap()))
+            .await;
+        out.push((g["game"].clone(), s["seq"].clone()));
+    }
+    out
+}
+
+/// Splits the leaderboard rows `tournament show` prints into (rank, entrant, ratio text,
+/// games, forfeits, worst game).
+fn printed_rows(out: &str) -> Vec<Vec<String>> {
+    out.lines()
+        .skip_while(|l| !l.starts_with("rank"))
+        .skip(1)
+        .filter(|l| !l.starts_with(' '))
+        .map(|l| l.split_whitespace().map(str::to_string).collect())
+        .collect()
+}
+
+#[tokio::test]
+async fn the_cli_runs_a_spec_file_and_shows_the_leaderboard_the_api_has() {
+    let app = TestApp::start().await;
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("spec.json");
+    std::fs::write(
+        &spec,
+        json!({"name": "cli", "seeds": [0, 1],
+               "entrants": [entrant("dfs", "dfs"), entrant("greedy", "greedy")],
+               "cells": [{"adversary": "grid/corridor-2@1", "params": {"q": 4}},
+                         {"adversary": "grid/map@1", "params": {"map": "empty-8-8"}}]})
+        .to_string(),
+    )
+    .unwrap();
+    let bin = env!("CARGO_BIN_EXE_lowerbound");
+    let run = tokio::process::Command::new(bin)
+        .args(["tournament", "run"])
+        .arg(&spec)
+        .args(["--server", &app.url])
+        .output()
+        .await
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    let stdout = String::from_utf8(run.stdout).unwrap();
+    let id = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("tournament "))
+        .unwrap_or_else(|| panic!("no id in {stderr}"))
+        .trim()
+        .to_string();
+    let b = board(&app, &id).await;
+    let expected: Vec<Vec<String>> = b["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let mut fields = vec![(i + 1).to_string(), r["entrant"].as_str().unwrap().into()];
+            fields.extend(
+                ratio_text(&r["worst"])
+                    .split_whitespace()
+                    .map(str::to_string),
+            );
+            fields.push(r["games"].to_string());
+            fields.push(r["forfeits"].to_string());
+            fields.push(r["worst_game"].as_str().unwrap().into());
+            fields
+        })
+        .collect();
+    assert_eq!(expected.len(), 2);
+    assert_eq!(printed_rows(&stdout), expected, "{stdout}");
+    assert!(
+        stdout.starts_with(&format!("tournament cli ({id}): finished, 8/8 games")),
+        "{stdout}"
+    );
+    let show = tokio::process::Command::new(bin)
+        .args(["tournament", "show", &id, "--server", &app.url])
+        .output()
+        .await
+        .unwrap();
+    assert!(show.status.success());
+    assert_eq!(String::from_utf8(show.stdout).unwrap(), stdout);
+    let missing = tokio::process::Command::new(bin)
+        .args(["tournament", "show", "nope", "--server", &app.url])
+        .output()
+        .await
+        .unwrap();
+    assert!(!missing.status.success());
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("there is no tournament"));
+    app.stop().await;
+}
+
+#[tokio::test]
+async fn two_instances_on_one_postgres_share_a_tournament() {
+    common::pg::with_schema("two_instances_on_one_postgres_share_a_tournament", |url| async move {
+        let spec = json!({"name": "shared", "concurrency": 1, "seeds": (0..15).collect::<Vec<u64>>(),
+            "entrants": [entrant("dfs", "dfs"), entrant("greedy", "greedy")],
+            "cells": [{"adversary": "grid/map@1", "params": {"map": "maze-32-32-2"}},
+                      {"adversary": "grid/corridor-2@1", "params": {"q": 6}}]});
+        let reference = TestApp::start().await;
+        let r = create(&reference, spec.clone()).await;
+        wait_finished(&reference, r["id"].as_str().unwrap()).await;
+        let expected = without_game_ids(&board(&reference, r["id"].as_str().unwrap()).await);
+        reference.stop().await;
+
+        let a = TestApp::start_with_url(url.clone()).await;
+        let b = TestApp::start_with_url(url.clone()).await;
+        let t = create(&a, spec).await;
+        let id = t["id"].as_str().unwrap().to_string();
+        wait_finished(&b, &id).await;
+        let board_a = board(&a, &id).await;
+        assert_eq!(board_a, board(&b, &id).await);
+        // Complete, and what one instance alone gets.
+        assert_eq!(without_game_ids(&board_a), expected);
+        let store = lowerbound::store::Store::open(&url).await.unwrap();
+        let outcomes = store.tournament_outcomes(&id).await.unwrap();
+        assert_eq!(outcomes.len(), 60);
+        let mut game_ids: Vec<String> =
+            outcomes.iter().map(|o| o.game.game_id.clone().unwrap()).collect();
+        game_ids.sort();
+        game_ids.dedup();
+        assert_eq!(game_ids.len(), 60, "one ordinary game per tournament game");
+        assert!(outcomes.iter().all(|o| o.game.status == "finished"));
+        let players: std::collections::HashSet<_> =
+            outcomes.iter().map(|o| o.game.claimed_by.clone().unwrap()).collect();
+        assert_eq!(players.len(), 2, "both instances played: {players:?}");
+        // No game was started twice: the database holds exactly the 60 games.
+        let pool = sqlx::PgPool::connect(&url).await.unwrap();
+        let (n,): (i64,) = sqlx::query_as("SELECT COUNT(*) FROM games").fetch_one(&pool).await.unwrap();
+        assert_eq!(n, 60);
+        pool.close().await;
+        store.close().await;
+        a.stop().await;
+        b.stop().await;
+    })
+    .await;
 }

@@ -154,6 +154,9 @@ async fn show(id: &str, server: &str) -> Result<(), String> {
             row["forfeits"].to_string(),
             row["worst_game"].as_str().unwrap_or("-")
         );
+        if let Some(reason) = row["forfeit_reason"].as_str() {
+            println!("     forfeit: {reason}");
+        }
         for c in row["per_cell"].as_array().into_iter().flatten() {
             println!(
                 "     {:<27} {:<34} {:>6} {:>8}  {}",

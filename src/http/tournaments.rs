@@ -1,4 +1,5 @@
-//! `/v1/tournaments`: create, list, show, hand out games to pull entrants, leaderboard.
+//! `/v1/tournaments`: create, list, show, list games, cancel, hand out games to pull
+//! entrants, leaderboard.
 
 use super::AppState;
 use super::games::bearer;
@@ -19,6 +20,8 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(create_tournament, list_tournaments))
         .routes(routes!(get_tournament))
         .routes(routes!(next_game))
+        .routes(routes!(list_games))
+        .routes(routes!(cancel_tournament))
         .routes(routes!(get_leaderboard))
 }
 
@@ -26,7 +29,9 @@ fn tournament_error(e: TournamentError) -> ApiError {
     match e {
         TournamentError::Invalid(detail) => ApiError::Validation(detail),
         TournamentError::NotFound(id) => ApiError::TournamentNotFound(id),
-        e @ TournamentError::Unauthorized => ApiError::Unauthorized(e.to_string()),
+        e @ (TournamentError::Unauthorized | TournamentError::NotOrganiser) => {
+            ApiError::Unauthorized(e.to_string())
+        }
         TournamentError::Store(e) => {
             tracing::warn!(error = %e, "store failure");
             ApiError::StoreUnavailable
@@ -107,6 +112,50 @@ async fn next_game(
         .await
         .map_err(tournament_error)?;
     Ok(axum::Json(json!({ "game": game })).into_response())
+}
+
+/// Every game of a tournament: its entrant, cell and seed, its state, its ordinary game, its
+/// certified ratio once finished, and why it was forfeit.
+#[utoipa::path(get, path = "/v1/tournaments/{id}/games", tag = "tournaments",
+    params(("id" = String, Path, description = "The tournament id")),
+    responses(
+        (status = 200, description = "`{\"games\": [{idx, entrant, kind, cell, adversary, seed, game, status, ratio, reason}, ...]}`", body = Object),
+        (status = 404, description = "tournament_not_found", content_type = "application/problem+json"),
+    ))]
+async fn list_games(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let games = state
+        .tournaments
+        .games(&id)
+        .await
+        .map_err(tournament_error)?;
+    Ok(axum::Json(json!({ "games": games })).into_response())
+}
+
+/// Cancel a running tournament (organiser token): no game is handed out or started any more,
+/// games being played stop, results so far are kept. A tournament that already ended keeps
+/// its status.
+#[utoipa::path(post, path = "/v1/tournaments/{id}/cancel", tag = "tournaments",
+    params(("id" = String, Path, description = "The tournament id")),
+    security(("bearer" = [])),
+    responses(
+        (status = 200, description = "The tournament afterwards, as `GET /v1/tournaments/{id}` shows it", body = Object),
+        (status = 401, description = "unauthorized: the organiser token is missing or wrong", content_type = "application/problem+json"),
+        (status = 404, description = "tournament_not_found", content_type = "application/problem+json"),
+    ))]
+async fn cancel_tournament(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response, ApiError> {
+    let body = state
+        .tournaments
+        .cancel(&id, bearer(&headers))
+        .await
+        .map_err(tournament_error)?;
+    Ok(axum::Json(body).into_response())
 }
 
 /// `?format=csv` for CSV.

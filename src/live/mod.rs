@@ -296,6 +296,23 @@ impl LiveGames {
         Ok(reply)
     }
 
+    /// Gives game `id` a fresh move token and returns it (`None` if there is no such game):
+    /// the old token stops working. A tournament game handed out again gets one, so only its
+    /// new holder can move it and no token ever needs to be stored.
+    pub async fn reissue_token(&self, id: &str) -> Result<Option<String>, StoreError> {
+        let Some(handle) = self.get(id).await? else {
+            return Ok(None);
+        };
+        let mut live = handle.lock().await;
+        let mut token_bytes = [0u8; 24];
+        rand::rng().fill_bytes(&mut token_bytes);
+        let token = hex::encode(token_bytes);
+        let token_hash = hash_token(&token);
+        self.store.set_game_token_hash(id, &token_hash).await?;
+        live.token_hash = token_hash;
+        Ok(Some(token))
+    }
+
     /// The result of game `id`: `None` if there is no such game, `Some(None)` while it runs.
     /// An ended game's result is read from the store, without replaying the game.
     pub async fn result(&self, id: &str) -> Result<Option<Option<Arc<Value>>>, StoreError> {

@@ -32,6 +32,8 @@ pub struct Row {
     pub games: u64,
     /// Its forfeits.
     pub forfeits: u64,
+    /// Why its first forfeit (in game order) was one, naming the game.
+    pub forfeit_reason: Option<String>,
     /// Per cell.
     pub per_cell: Vec<CellWorst>,
 }
@@ -56,6 +58,7 @@ pub fn leaderboard(spec: &TournamentSpec, outcomes: &[GameOutcome]) -> Leaderboa
         let key = e.key();
         let mut games = 0;
         let mut forfeits = 0;
+        let mut forfeit_reason: Option<String> = None;
         let mut worst: Option<(Ratio, Value, String)> = None;
         let mut per_cell: Vec<Option<(Ratio, Value, String)>> = vec![None; spec.cells.len()];
         for o in outcomes.iter().filter(|o| o.game.entrant == key) {
@@ -63,6 +66,11 @@ pub fn leaderboard(spec: &TournamentSpec, outcomes: &[GameOutcome]) -> Leaderboa
                 "forfeit" => {
                     games += 1;
                     forfeits += 1;
+                    if forfeit_reason.is_none() {
+                        let game = o.game.game_id.as_deref().unwrap_or("no game");
+                        let reason = o.game.reason.as_deref().unwrap_or("no reason recorded");
+                        forfeit_reason = Some(format!("game {game}: {reason}"));
+                    }
                     continue;
                 }
                 "finished" => games += 1,
@@ -110,6 +118,7 @@ pub fn leaderboard(spec: &TournamentSpec, outcomes: &[GameOutcome]) -> Leaderboa
                 worst_game,
                 games,
                 forfeits,
+                forfeit_reason,
                 per_cell,
             },
         ));
@@ -139,7 +148,7 @@ impl Leaderboard {
     /// The leaderboard as CSV: one line per entrant, then one per entrant and cell.
     pub fn to_csv(&self) -> String {
         let mut out = String::from(
-            "rank,entrant,adversary,params,worst,worst_value,worst_game,games,forfeits\n",
+            "rank,entrant,adversary,params,worst,worst_value,worst_game,games,forfeits,forfeit_reason\n",
         );
         for (i, row) in self.rows.iter().enumerate() {
             let (w, wv) = ratio_plain(&row.worst);
@@ -153,6 +162,7 @@ impl Leaderboard {
                 row.worst_game.clone().unwrap_or_default(),
                 row.games.to_string(),
                 row.forfeits.to_string(),
+                row.forfeit_reason.clone().unwrap_or_default(),
             ];
             out.push_str(&line.map(|f| csv_field(&f)).join(","));
             out.push('\n');
@@ -166,6 +176,7 @@ impl Leaderboard {
                     w,
                     wv,
                     c.worst_game.clone().unwrap_or_default(),
+                    String::new(),
                     String::new(),
                     String::new(),
                 ];

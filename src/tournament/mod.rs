@@ -3,11 +3,13 @@
 //! certified ratio, never an average.
 //!
 //! [`spec`] validates what an organiser sends, [`leaderboard`] ranks the results, and
-//! [`runner`] plays the server's own entrants and hands games out to pull entrants.
+//! [`runner`] plays the server's own entrants and hands games out to pull entrants, and
+//! [`webhook`] is how the server asks a webhook entrant for its moves.
 
 pub mod leaderboard;
 pub mod runner;
 pub mod spec;
+pub mod webhook;
 
 pub use leaderboard::{Leaderboard, leaderboard};
 pub use runner::{TournamentError, Tournaments};

@@ -1,20 +1,30 @@
-//! The tournament service: creates tournaments, plays house entrants in process through
-//! [`LiveGames`] with bounded concurrency, hands games out to pull entrants, and resumes
-//! running tournaments when the server starts.
+//! The tournament service: creates tournaments, plays the entrants the server plays itself
+//! (house strategies in process, webhook entrants over HTTP) with bounded concurrency, hands
+//! games out to pull entrants, cancels, and resumes running tournaments when the server starts.
+//!
+//! Several instances on one PostgreSQL database share a tournament: each runs a runner for
+//! every running tournament it knows of (it looks for new ones every [`DISCOVER`]), and a game
+//! is played by whichever instance claims it first. A claim is renewed while the game is
+//! played; one not renewed for [`LEASE`] (its instance died) returns to the pool, and the game
+//! continues from its stored moves.
 
 use super::leaderboard::{Leaderboard, leaderboard};
 use super::spec::{EntrantKind, TournamentSpec};
+use super::webhook::{WebhookCaller, WebhookRequest};
 use crate::client::strategy_for;
 use crate::game::engine::{Game, GameSpec, GameStatus};
-use crate::live::{CreateError, LiveGames, MoveReply};
-use crate::store::tournaments::{EntrantRecord, Progress, TournamentGame, TournamentRecord};
-use crate::store::{Store, StoreError};
+use crate::live::{CreateError, LiveGames, MoveError, MoveReply};
+use crate::store::tournaments::{
+    Claimant, EntrantRecord, Progress, TournamentGame, TournamentRecord,
+};
+use crate::store::{GameRecord, MoveRecord, Store, StoreError};
 use rand::RngCore;
 use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
-use std::sync::Arc;
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use subtle::ConstantTimeEq;
 use tokio::sync::Semaphore;
 use tokio::task::JoinSet;
 use tokio_util::sync::CancellationToken;
@@ -24,6 +34,13 @@ use tokio_util::task::TaskTracker;
 const BATCH: usize = 256;
 /// How often a runner looks for work when it has none.
 const POLL: Duration = Duration::from_millis(50);
+/// How often an instance looks for running tournaments it has no runner for (created by
+/// another instance on the same database).
+pub const DISCOVER: Duration = Duration::from_secs(1);
+/// How long a claim on a game the server plays stays good without being renewed.
+pub const LEASE: Duration = Duration::from_secs(30);
+/// How often a player renews its claim (well within [`LEASE`]).
+const RENEW: Duration = Duration::from_secs(2);
 
 /// Why a tournament request failed.
 #[derive(Debug, thiserror::Error)]
@@ -37,6 +54,12 @@ pub enum TournamentError {
     /// The entrant token is missing or wrong.
     #[error("this tournament's entrant token is required (Authorization: Bearer <token>)")]
     Unauthorized,
+    /// The organiser token is missing or wrong.
+    #[error(
+        "this tournament's organiser token (the `token` of its creation reply) is required \
+         (Authorization: Bearer <token>)"
+    )]
+    NotOrganiser,
     /// The store failed.
     #[error(transparent)]
     Store(#[from] StoreError),
@@ -51,7 +74,7 @@ pub struct CreatedTournament {
     pub token: String,
     /// The number of games.
     pub games_total: u64,
-    /// `name@version` -> secret, for pull and webhook entrants (shown once).
+    /// `name@version` -> secret, for pull entrants (shown once).
     pub entrant_tokens: HashMap<String, String>,
 }
 
@@ -61,6 +84,11 @@ pub struct Tournaments {
     live: Arc<LiveGames>,
     shutdown: CancellationToken,
     tasks: TaskTracker,
+    /// This server instance, as its claims name it.
+    instance: String,
+    /// The tournaments this instance runs, each with the token that stops its runner.
+    runners: Mutex<HashMap<String, CancellationToken>>,
+    webhooks: WebhookCaller,
 }
 
 fn hash(token: &str) -> [u8; 32] {
@@ -105,6 +133,34 @@ fn merge(batch: Option<Value>, moves: Value) -> Value {
     }
 }
 
+/// The game of `record` replayed through `moves`, and the observation of everything seen so
+/// far (the observations in between are not taken, so they add up).
+fn replayed(record: &GameRecord, moves: &[MoveRecord]) -> Result<(Game, Value), StoreError> {
+    let spec = GameSpec {
+        adversary: record.adversary.clone(),
+        params: record.params.clone(),
+        seed: record.seed,
+        max_steps: record.max_steps,
+    };
+    let corrupt = |e: String| StoreError::Corrupt(format!("game {}: {e}", record.id));
+    let (mut game, _) = Game::create(&spec).map_err(|e| corrupt(e.to_string()))?;
+    for m in moves {
+        let parsed = game.parse_moves(&m.moves).map_err(corrupt)?;
+        game.apply(&parsed);
+    }
+    let observation = game.take_observation();
+    Ok((game, observation))
+}
+
+/// How a server player's game ended, as the tournament records it.
+type Ended = (&'static str, Option<String>);
+
+/// Why a server player stopped before its game ended.
+enum Stopped {
+    /// The server is shutting down, the tournament was cancelled, or the claim was lost.
+    Interrupted,
+}
+
 impl Tournaments {
     /// The service over `live`; its runners stop when `shutdown` is cancelled.
     pub fn new(live: Arc<LiveGames>, shutdown: CancellationToken) -> Arc<Tournaments> {
@@ -112,11 +168,24 @@ impl Tournaments {
             live,
             shutdown,
             tasks: TaskTracker::new(),
+            instance: uuid::Uuid::new_v4().simple().to_string(),
+            runners: Mutex::new(HashMap::new()),
+            webhooks: WebhookCaller::new(),
         })
     }
 
     fn store(&self) -> &Store {
         self.live.store()
+    }
+
+    fn lock_runners(&self) -> std::sync::MutexGuard<'_, HashMap<String, CancellationToken>> {
+        // Single inserts and removes: a poisoned lock still holds a consistent map.
+        self.runners.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// This instance's name in the claims it makes.
+    pub fn instance(&self) -> &str {
+        &self.instance
     }
 
     /// Waits for the runners after shutdown was cancelled.
@@ -142,7 +211,7 @@ impl Tournaments {
             .entrants
             .iter()
             .map(|e| {
-                let token_hash = (!matches!(e.kind, EntrantKind::House { .. })).then(|| {
+                let token_hash = (e.kind == EntrantKind::Pull).then(|| {
                     let t = new_token();
                     let h = hash(&t);
                     entrant_tokens.insert(e.key(), t);
@@ -166,9 +235,9 @@ impl Tournaments {
                 cell: s.cell,
                 seed: s.seed,
                 game_id: None,
-                game_token: None,
                 status: "pending".into(),
                 reason: None,
+                claimed_by: None,
             })
             .collect();
         let record = TournamentRecord {
@@ -192,44 +261,100 @@ impl Tournaments {
         })
     }
 
-    /// Resumes every running tournament (on server start): games the server was playing go
-    /// back to the pool and continue from their stored moves.
+    /// Resumes every running tournament (on server start) and keeps looking for running
+    /// tournaments this instance has no runner for. On SQLite, which only this instance
+    /// uses, the games the previous run was playing go back to the pool at once; on
+    /// PostgreSQL another instance may be playing them, so a game of a dead instance returns
+    /// when its claim goes stale. Either way it continues from its stored moves.
     pub async fn resume_all(self: &Arc<Self>) -> Result<(), StoreError> {
-        let running = match self.store().running_tournaments().await {
-            // A store without tournaments has none to resume.
-            Err(StoreError::Unsupported(_)) => return Ok(()),
-            other => other?,
-        };
+        let running = self.store().running_tournaments().await?;
         for id in running {
-            let Some(record) = self.store().load_tournament(&id).await? else {
-                continue;
-            };
-            let spec = parse_spec(&record)?;
-            self.store().release_server_games(&id).await?;
-            self.spawn_runner(id, Arc::new(spec));
+            if matches!(self.store(), Store::Sqlite(_)) {
+                self.store().release_server_games(&id).await?;
+            }
+            self.join(&id).await?;
         }
+        let this = self.clone();
+        self.tasks.spawn(async move {
+            loop {
+                tokio::select! {
+                    () = this.shutdown.cancelled() => break,
+                    () = tokio::time::sleep(DISCOVER) => {}
+                }
+                let running = match this.store().running_tournaments().await {
+                    Ok(r) => r,
+                    Err(e) => {
+                        tracing::warn!(error = %e, "cannot list the running tournaments");
+                        continue;
+                    }
+                };
+                for id in running {
+                    if let Err(e) = this.join(&id).await {
+                        tracing::warn!(tournament = %id, error = %e, "cannot join a tournament");
+                    }
+                }
+            }
+        });
+        Ok(())
+    }
+
+    /// Starts a runner for tournament `id` unless this instance has one.
+    async fn join(self: &Arc<Self>, id: &str) -> Result<(), StoreError> {
+        if self.lock_runners().contains_key(id) {
+            return Ok(());
+        }
+        let Some(record) = self.store().load_tournament(id).await? else {
+            return Ok(());
+        };
+        let spec = parse_spec(&record)?;
+        self.spawn_runner(id.to_string(), Arc::new(spec));
         Ok(())
     }
 
     fn spawn_runner(self: &Arc<Self>, id: String, spec: Arc<TournamentSpec>) {
+        let stop = self.shutdown.child_token();
+        {
+            let mut runners = self.lock_runners();
+            if runners.contains_key(&id) {
+                return;
+            }
+            runners.insert(id.clone(), stop.clone());
+        }
         let this = self.clone();
         self.tasks.spawn(async move {
-            if let Err(e) = this.run(&id, spec).await {
+            if let Err(e) = this.run(&id, spec, &stop).await {
                 tracing::warn!(tournament = %id, error = %e, "tournament runner stopped");
             }
+            this.lock_runners().remove(&id);
         });
     }
 
-    async fn run(self: &Arc<Self>, id: &str, spec: Arc<TournamentSpec>) -> Result<(), StoreError> {
+    async fn run(
+        self: &Arc<Self>,
+        id: &str,
+        spec: Arc<TournamentSpec>,
+        stop: &CancellationToken,
+    ) -> Result<(), StoreError> {
         let permits = Arc::new(Semaphore::new(spec.concurrency() as usize));
         let mut players = JoinSet::new();
         let result = loop {
-            if self.shutdown.is_cancelled() {
+            if stop.is_cancelled() {
                 break Ok(());
+            }
+            // Cancelled or finished through another instance (or this one's API).
+            match self.store().load_tournament(id).await {
+                Ok(Some(t)) if t.status == "running" => {}
+                Ok(_) => break Ok(()),
+                Err(e) => break Err(e),
             }
             if let Err(e) = self
                 .store()
-                .sync_pull_games(id, now_ms(), spec.claim_timeout_ms())
+                .sync_tournament_games(
+                    id,
+                    now_ms(),
+                    spec.claim_timeout_ms(),
+                    LEASE.as_millis() as i64,
+                )
                 .await
             {
                 break Err(e);
@@ -238,7 +363,7 @@ impl Tournaments {
             while let Ok(permit) = permits.clone().try_acquire_owned() {
                 match self
                     .store()
-                    .claim_tournament_game(id, "house", None, now_ms())
+                    .claim_tournament_game(id, Claimant::Server, &self.instance, now_ms())
                     .await
                 {
                     Ok(Some(game)) => {
@@ -246,9 +371,10 @@ impl Tournaments {
                         let this = self.clone();
                         let spec = spec.clone();
                         let id = id.to_string();
+                        let stop = stop.clone();
                         players.spawn(async move {
                             let _permit = permit;
-                            this.play_house(&id, &spec, game).await;
+                            this.play_server_game(&id, &spec, game, &stop).await;
                         });
                     }
                     Ok(None) => break,
@@ -260,38 +386,54 @@ impl Tournaments {
             }
             let progress = self.store().tournament_progress(id).await?;
             if players.is_empty() && progress.pending == 0 && progress.playing == 0 {
-                self.store().set_tournament_status(id, "finished").await?;
+                self.store().finish_tournament(id).await?;
                 break Ok(());
             }
             if started {
                 continue;
             }
             tokio::select! {
-                () = self.shutdown.cancelled() => {}
+                () = stop.cancelled() => {}
                 _ = players.join_next(), if !players.is_empty() => {}
                 () = tokio::time::sleep(POLL) => {}
             }
         };
+        // The players stop at their next move request; a cancelled or finished tournament
+        // needs them no more.
+        stop.cancel();
         while players.join_next().await.is_some() {}
         result
     }
 
-    /// Plays one house game to its end (or until shutdown), continuing from its stored moves.
-    async fn play_house(&self, id: &str, spec: &TournamentSpec, game: TournamentGame) {
-        let outcome = self.try_play_house(id, spec, &game).await;
+    /// Plays one game of an entrant the server plays (house or webhook) to its end, or until
+    /// it is interrupted, continuing from its stored moves, and records how it ended.
+    async fn play_server_game(
+        &self,
+        id: &str,
+        spec: &TournamentSpec,
+        game: TournamentGame,
+        stop: &CancellationToken,
+    ) {
+        let outcome = self.try_play_server_game(id, spec, &game, stop).await;
         let store = self.store();
         let written = match outcome {
-            Ok(None) => return, // shut down: the game stays claimed, and is released on start
-            Ok(Some((status, reason))) => {
+            Ok(Ok((status, reason))) => {
                 store
-                    .set_tournament_game_status(id, game.idx, status, reason.as_deref())
+                    .end_claim(id, game.idx, &self.instance, status, reason.as_deref())
+                    .await
+            }
+            // Back to the pool; if the claim is no longer ours (a cancelled tournament, or a
+            // stale claim taken over) nothing changes.
+            Ok(Err(Stopped::Interrupted)) => {
+                store
+                    .end_claim(id, game.idx, &self.instance, "pending", None)
                     .await
             }
             Err(e) => {
-                tracing::warn!(tournament = %id, game = game.idx, error = %e, "house game failed; it goes back to the pool");
+                tracing::warn!(tournament = %id, game = game.idx, error = %e, "a game failed; it goes back to the pool");
                 tokio::time::sleep(Duration::from_millis(200)).await;
                 store
-                    .set_tournament_game_status(id, game.idx, "pending", None)
+                    .end_claim(id, game.idx, &self.instance, "pending", None)
                     .await
             }
         };
@@ -300,50 +442,130 @@ impl Tournaments {
         }
     }
 
-    /// `Ok(None)` on shutdown, else the tournament game's final status and reason.
-    async fn try_play_house(
+    /// The ordinary game of tournament game `tg` and a move token for it: created on first
+    /// play, else given a fresh token (tokens are not stored, and whoever held the old one
+    /// no longer plays it).
+    async fn game_for(
         &self,
         id: &str,
         spec: &TournamentSpec,
         tg: &TournamentGame,
-    ) -> Result<Option<(&'static str, Option<String>)>, StoreError> {
-        let forfeit = |reason: String| Ok(Some(("forfeit", Some(reason))));
+    ) -> Result<Result<(String, String), String>, StoreError> {
+        if let Some(game_id) = &tg.game_id {
+            return match self.live.reissue_token(game_id).await? {
+                Some(token) => Ok(Ok((game_id.clone(), token))),
+                None => Err(StoreError::Corrupt(format!("game {game_id} is missing"))),
+            };
+        }
+        let Some(cell) = spec.cells.get(tg.cell) else {
+            return Ok(Err("the cell is not in the spec".into()));
+        };
+        let created = match self
+            .live
+            .create(
+                cell.adversary.clone(),
+                cell.params.clone(),
+                Some(tg.seed),
+                spec.max_steps,
+                Some(tg.entrant.clone()),
+            )
+            .await
+        {
+            Ok(c) => c,
+            Err(CreateError::Store(e)) => return Err(e),
+            Err(CreateError::Setup(e)) => return Ok(Err(e.to_string())),
+        };
+        self.store()
+            .set_tournament_game(id, tg.idx, &created.id)
+            .await?;
+        Ok(Ok((created.id, created.token)))
+    }
+
+    /// Whether a player may go on: not stopped, and (checked every [`RENEW`]) still holding
+    /// its claim, which this renews.
+    async fn may_go_on(
+        &self,
+        id: &str,
+        idx: u64,
+        stop: &CancellationToken,
+        renewed: &mut Instant,
+    ) -> Result<bool, StoreError> {
+        if stop.is_cancelled() {
+            return Ok(false);
+        }
+        if renewed.elapsed() >= RENEW {
+            *renewed = Instant::now();
+            return self
+                .store()
+                .renew_claim(id, idx, &self.instance, now_ms())
+                .await;
+        }
+        Ok(true)
+    }
+
+    async fn try_play_server_game(
+        &self,
+        id: &str,
+        spec: &TournamentSpec,
+        tg: &TournamentGame,
+        stop: &CancellationToken,
+    ) -> Result<Result<Ended, Stopped>, StoreError> {
+        let forfeit = |reason: String| Ok(Ok(("forfeit", Some(reason))));
         let Some(entrant) = spec.entrants.iter().find(|e| e.key() == tg.entrant) else {
             return forfeit("the entrant is not in the spec".into());
         };
-        let EntrantKind::House { strategy } = &entrant.kind else {
-            return forfeit("not a house entrant".into());
-        };
-        let Some(cell) = spec.cells.get(tg.cell) else {
-            return forfeit("the cell is not in the spec".into());
-        };
-        let (game_id, token) = match (&tg.game_id, &tg.game_token) {
-            (Some(g), Some(t)) => (g.clone(), t.clone()),
-            _ => {
-                let created = match self
-                    .live
-                    .create(
-                        cell.adversary.clone(),
-                        cell.params.clone(),
-                        Some(tg.seed),
-                        spec.max_steps,
-                        Some(tg.entrant.clone()),
-                    )
-                    .await
-                {
-                    Ok(c) => c,
-                    Err(CreateError::Store(e)) => return Err(e),
-                    Err(CreateError::Setup(e)) => return forfeit(e.to_string()),
-                };
-                self.store()
-                    .set_tournament_game(id, tg.idx, &created.id, &created.token)
-                    .await?;
-                (created.id, created.token)
-            }
+        let (game_id, token) = match self.game_for(id, spec, tg).await? {
+            Ok(g) => g,
+            Err(reason) => return forfeit(reason),
         };
         let Some((record, moves)) = self.store().load_game(&game_id).await? else {
             return Err(StoreError::Corrupt(format!("game {game_id} is missing")));
         };
+        let played = match &entrant.kind {
+            EntrantKind::House { strategy } => {
+                self.play_house(id, strategy, tg, &record, &moves, &token, stop)
+                    .await?
+            }
+            EntrantKind::Webhook { url } => {
+                self.play_webhook(id, spec, url, tg, &record, &moves, &token, stop)
+                    .await?
+            }
+            EntrantKind::Pull => {
+                return forfeit("a pull entrant's game cannot be played by the server".into());
+            }
+        };
+        let reason = match played {
+            Err(stopped) => return Ok(Err(stopped)),
+            Ok(reason) => reason,
+        };
+        let status = self
+            .store()
+            .load_game(&game_id)
+            .await?
+            .map(|(r, _)| r.status);
+        Ok(Ok(match (status, reason) {
+            (Some(GameStatus::Finished), _) => ("finished", None),
+            (Some(GameStatus::Truncated), _) => (
+                "forfeit",
+                Some("the game was truncated at its step limit".into()),
+            ),
+            (_, Some(r)) => ("forfeit", Some(r)),
+            (_, None) => ("forfeit", Some("the game did not end".into())),
+        }))
+    }
+
+    /// Plays a house strategy on game `record` from its stored `moves`; `Ok(Some(reason))`
+    /// when it had to give up.
+    async fn play_house(
+        &self,
+        id: &str,
+        strategy: &str,
+        tg: &TournamentGame,
+        record: &GameRecord,
+        moves: &[MoveRecord],
+        token: &str,
+        stop: &CancellationToken,
+    ) -> Result<Result<Option<String>, Stopped>, StoreError> {
         let stored_total: u64 = moves.iter().map(|m| m.applied).sum();
         let mut seq = moves.len() as u64;
         let game_spec = GameSpec {
@@ -356,20 +578,21 @@ impl Tournaments {
         // in batches. Moves already stored are replayed on the copy only.
         let (mut scratch, params) = match Game::create(&game_spec) {
             Ok(g) => g,
-            Err(e) => return forfeit(e.to_string()),
+            Err(e) => return Ok(Ok(Some(e.to_string()))),
         };
         let mut strat = match strategy_for(strategy, &record.adversary, Some(tg.seed)) {
             Ok(s) => s,
-            Err(e) => return forfeit(e.to_string()),
+            Err(e) => return Ok(Ok(Some(e.to_string()))),
         };
         if let Err(e) = strat.start(&json!({"adversary": record.adversary, "params": params})) {
-            return forfeit(e.to_string());
+            return Ok(Ok(Some(e.to_string())));
         }
         let mut observation = scratch.take_observation();
         let mut total = 0u64;
         let mut batch: Option<Value> = None;
         let mut batch_len = 0;
         let mut reason: Option<String> = None;
+        let mut renewed = Instant::now();
         loop {
             let running = scratch.status() == GameStatus::Running;
             if running && reason.is_none() {
@@ -395,23 +618,23 @@ impl Tournaments {
             }
             let ended = scratch.status() != GameStatus::Running || reason.is_some();
             if batch.is_some() && (batch_len >= BATCH || ended) {
-                if self.shutdown.is_cancelled() {
-                    return Ok(None);
+                if !self.may_go_on(id, tg.idx, stop, &mut renewed).await? {
+                    return Ok(Err(Stopped::Interrupted));
                 }
                 let moves = batch.take().unwrap_or(Value::Null);
                 batch_len = 0;
                 match self
                     .live
-                    .apply_moves(&game_id, Some(&token), seq, moves)
+                    .apply_moves(&record.id, Some(token), seq, moves)
                     .await
                 {
                     Ok(MoveReply::Ok(_)) => seq += 1,
                     Ok(MoveReply::Illegal { detail, .. }) => {
-                        return forfeit(format!("the server refused a move: {detail}"));
+                        return Ok(Ok(Some(format!("the server refused a move: {detail}"))));
                     }
-                    Err(crate::live::MoveError::Store(e)) => return Err(e),
-                    Err(crate::live::MoveError::Finished(_)) => break,
-                    Err(e) => return forfeit(format!("the server refused a move: {e}")),
+                    Err(MoveError::Store(e)) => return Err(e),
+                    Err(MoveError::Finished(_)) => break,
+                    Err(e) => return Ok(Ok(Some(format!("the server refused a move: {e}")))),
                 }
             }
             if ended && batch.is_none() {
@@ -421,20 +644,93 @@ impl Tournaments {
                 tokio::task::yield_now().await;
             }
         }
-        let status = self
-            .store()
-            .load_game(&game_id)
-            .await?
-            .map(|(r, _)| r.status);
-        Ok(Some(match (status, reason) {
-            (Some(GameStatus::Finished), _) => ("finished", None),
-            (Some(GameStatus::Truncated), _) => (
-                "forfeit",
-                Some("the game was truncated at its step limit".into()),
-            ),
-            (_, Some(r)) => ("forfeit", Some(r)),
-            (_, None) => ("forfeit", Some("the game did not end".into())),
-        }))
+        Ok(Ok(reason))
+    }
+
+    /// Plays a webhook entrant on game `record` from its stored `moves`: each observation is
+    /// posted to `url` and the answer applied for the asked `seq` only. `Ok(Some(reason))`
+    /// when the game is forfeit.
+    #[allow(clippy::too_many_arguments)]
+    async fn play_webhook(
+        &self,
+        id: &str,
+        spec: &TournamentSpec,
+        url: &str,
+        tg: &TournamentGame,
+        record: &GameRecord,
+        moves: &[MoveRecord],
+        token: &str,
+        stop: &CancellationToken,
+    ) -> Result<Result<Option<String>, Stopped>, StoreError> {
+        let (game, mut observation) = replayed(record, moves)?;
+        if game.status() != GameStatus::Running {
+            return Ok(Ok(None));
+        }
+        let mut seq = moves.len() as u64;
+        let resumed = seq > 0;
+        let timeout = spec.webhook_timeout();
+        let attempts = spec.webhook_attempts();
+        loop {
+            let request = WebhookRequest {
+                tournament: id.to_string(),
+                entrant: tg.entrant.clone(),
+                game: record.id.clone(),
+                adversary: record.adversary.clone(),
+                params: record.params.clone(),
+                seed: record.seed,
+                seq,
+                observation,
+                resumed: resumed && seq == moves.len() as u64,
+            };
+            let store = self.store();
+            let instance = self.instance.as_str();
+            let idx = tg.idx;
+            // Every attempt renews the claim first, so a slow endpoint never lets it go stale.
+            let asked = self
+                .webhooks
+                .ask(url, &request, timeout, attempts, move || async move {
+                    !stop.is_cancelled()
+                        && store
+                            .renew_claim(id, idx, instance, now_ms())
+                            .await
+                            .unwrap_or(false)
+                })
+                .await;
+            let reply = match asked {
+                Ok(Some(reply)) => reply,
+                Ok(None) => return Ok(Err(Stopped::Interrupted)),
+                Err(e) => return Ok(Ok(Some(e.to_string()))),
+            };
+            if stop.is_cancelled() {
+                return Ok(Err(Stopped::Interrupted));
+            }
+            match self
+                .live
+                .apply_moves(&record.id, Some(token), seq, reply.moves)
+                .await
+            {
+                Ok(MoveReply::Ok(body)) => {
+                    seq = body["seq"].as_u64().unwrap_or(seq + 1);
+                    if body["status"] != "running" {
+                        return Ok(Ok(None));
+                    }
+                    observation = body["observation"].clone();
+                }
+                Ok(MoveReply::Illegal { detail, .. }) => {
+                    return Ok(Ok(Some(format!(
+                        "the webhook's moves at seq {seq} were illegal: {detail}"
+                    ))));
+                }
+                Err(MoveError::Invalid(e)) => {
+                    return Ok(Ok(Some(format!(
+                        "the webhook answered nonsense at seq {seq}: its moves do not parse: {e}"
+                    ))));
+                }
+                Err(MoveError::Store(e)) => return Err(e),
+                Err(MoveError::Finished(_)) => return Ok(Ok(None)),
+                Err(e) => return Ok(Ok(Some(format!("the server refused a move: {e}")))),
+            }
+        }
     }
 
     /// The tournament's record, spec and progress.
@@ -483,7 +779,7 @@ impl Tournaments {
             "games_done": p.done(), "entrants": entrants, "cells": spec.cells,
             "seeds": spec.seeds(), "max_steps": spec.max_steps, "concurrency": spec.concurrency(),
             "progress": {"pending": p.pending, "playing": p.playing, "finished": p.finished,
-                         "forfeit": p.forfeit},
+                         "forfeit": p.forfeit, "cancelled": p.cancelled},
         }))
     }
 
@@ -494,14 +790,57 @@ impl Tournaments {
         Ok(leaderboard(&spec, &outcomes))
     }
 
+    /// `GET /v1/tournaments/{id}/games`: every game with its state, its ordinary game, its
+    /// certified ratio once finished and the reason of a forfeit.
+    pub async fn games(&self, id: &str) -> Result<Vec<Value>, TournamentError> {
+        let (_, spec, _) = self.load(id).await?;
+        let outcomes = self.store().tournament_outcomes(id).await?;
+        Ok(outcomes
+            .into_iter()
+            .map(|o| {
+                let g = o.game;
+                let ratio = match g.status.as_str() {
+                    "finished" => o.result.as_ref().and_then(|r| r.get("ratio")).cloned(),
+                    _ => None,
+                };
+                json!({"idx": g.idx, "entrant": g.entrant, "kind": g.kind, "cell": g.cell,
+                       "adversary": spec.cells.get(g.cell).map(|c| c.adversary.clone()),
+                       "seed": g.seed, "game": g.game_id, "status": g.status,
+                       "ratio": ratio, "reason": g.reason})
+            })
+            .collect())
+    }
+
+    /// `POST /v1/tournaments/{id}/cancel` with the organiser's `token`: stops the
+    /// tournament (see [`Store::cancel_tournament`]); its runners here stop at once, those of
+    /// other instances at their next look at the store. Returns the summary afterwards.
+    pub async fn cancel(&self, id: &str, token: Option<&str>) -> Result<Value, TournamentError> {
+        let record = self
+            .store()
+            .load_tournament(id)
+            .await?
+            .ok_or_else(|| TournamentError::NotFound(id.to_string()))?;
+        let token = token.ok_or(TournamentError::NotOrganiser)?;
+        if !bool::from(hash(token).ct_eq(&record.token_hash)) {
+            return Err(TournamentError::NotOrganiser);
+        }
+        self.store().cancel_tournament(id).await?;
+        if let Some(stop) = self.lock_runners().get(id) {
+            stop.cancel();
+        }
+        self.summary(id).await
+    }
+
     /// `POST /v1/tournaments/{id}/next`: claims a game of the pull entrant holding `token`
-    /// that nobody is playing; `None` when none is left for it.
+    /// that nobody is playing; `None` when none is left for it (or the tournament ended).
+    /// A game handed out before comes with a fresh move token: the old holder can no longer
+    /// move it.
     pub async fn next_game(
         &self,
         id: &str,
         token: Option<&str>,
     ) -> Result<Option<Value>, TournamentError> {
-        let (_, spec, _) = self.load(id).await?;
+        let (record, spec, _) = self.load(id).await?;
         let token = token.ok_or(TournamentError::Unauthorized)?;
         let entrant = self
             .store()
@@ -509,63 +848,39 @@ impl Tournaments {
             .await?
             .filter(|e| e.kind == "pull")
             .ok_or(TournamentError::Unauthorized)?;
+        if record.status != "running" {
+            return Ok(None);
+        }
         self.store()
-            .sync_pull_games(id, now_ms(), spec.claim_timeout_ms())
+            .sync_tournament_games(
+                id,
+                now_ms(),
+                spec.claim_timeout_ms(),
+                LEASE.as_millis() as i64,
+            )
             .await?;
         let Some(tg) = self
             .store()
-            .claim_tournament_game(id, "pull", Some(&entrant.entrant), now_ms())
+            .claim_tournament_game(
+                id,
+                Claimant::Pull(&entrant.entrant),
+                &self.instance,
+                now_ms(),
+            )
             .await?
         else {
             return Ok(None);
         };
-        let cell = spec
-            .cells
-            .get(tg.cell)
-            .ok_or_else(|| StoreError::Corrupt(format!("tournament {id}: cell {}", tg.cell)))?;
-        let (game_id, token) = match (&tg.game_id, &tg.game_token) {
-            (Some(g), Some(t)) => (g.clone(), t.clone()),
-            _ => {
-                let created = self
-                    .live
-                    .create(
-                        cell.adversary.clone(),
-                        cell.params.clone(),
-                        Some(tg.seed),
-                        spec.max_steps,
-                        Some(tg.entrant.clone()),
-                    )
-                    .await
-                    .map_err(|e| match e {
-                        CreateError::Store(e) => TournamentError::Store(e),
-                        CreateError::Setup(e) => TournamentError::Invalid(e.to_string()),
-                    })?;
-                self.store()
-                    .set_tournament_game(id, tg.idx, &created.id, &created.token)
-                    .await?;
-                (created.id, created.token)
-            }
-        };
-        // The observation of everything seen so far: the game replayed without taking the
-        // observations in between.
+        let (game_id, token) = self
+            .game_for(id, &spec, &tg)
+            .await?
+            .map_err(TournamentError::Invalid)?;
         let (record, moves) = self
             .store()
             .load_game(&game_id)
             .await?
             .ok_or_else(|| StoreError::Corrupt(format!("game {game_id} is missing")))?;
-        let game_spec = GameSpec {
-            adversary: record.adversary.clone(),
-            params: record.params.clone(),
-            seed: record.seed,
-            max_steps: record.max_steps,
-        };
-        let (mut game, _) =
-            Game::create(&game_spec).map_err(|e| StoreError::Corrupt(e.to_string()))?;
-        for m in &moves {
-            let parsed = game.parse_moves(&m.moves).map_err(StoreError::Corrupt)?;
-            game.apply(&parsed);
-        }
-        let observation = game.take_observation();
+        let (_, observation) = replayed(&record, &moves)?;
         Ok(Some(json!({
             "id": game_id, "token": token, "adversary": record.adversary,
             "params": record.params, "seq": moves.len(), "observation": observation,

@@ -13,6 +13,12 @@ pub const MAX_GAMES: usize = 10_000;
 pub const DEFAULT_CONCURRENCY: u32 = 2;
 /// The default time a handed-out game may go unmoved before it returns to the pool.
 pub const DEFAULT_CLAIM_TIMEOUT_SECS: u64 = 60;
+/// The default time a webhook has to answer one request, in milliseconds.
+pub const DEFAULT_WEBHOOK_TIMEOUT_MS: u64 = 5_000;
+/// The longest `webhook_timeout_ms` allowed (a claim must be renewed well within its lease).
+pub const MAX_WEBHOOK_TIMEOUT_MS: u64 = 10_000;
+/// The default number of attempts at one webhook request before the game is forfeit.
+pub const DEFAULT_WEBHOOK_ATTEMPTS: u32 = 3;
 
 /// `POST /v1/tournaments` body.
 #[derive(Clone, Debug, Deserialize, Serialize, ToSchema)]
@@ -36,6 +42,13 @@ pub struct TournamentSpec {
     /// Seconds a handed-out game may go unmoved before it returns to the pool (default 60).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub claim_timeout: Option<u64>,
+    /// Milliseconds a webhook entrant has to answer one request, 1 to 10000 (default 5000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub webhook_timeout_ms: Option<u64>,
+    /// Attempts at one webhook request (the first and its retries) before the game is
+    /// forfeit, 1 to 10 (default 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub webhook_attempts: Option<u32>,
 }
 
 /// An entrant.
@@ -68,9 +81,9 @@ pub enum EntrantKind {
     },
     /// The entrant asks for its games (`POST /v1/tournaments/{id}/next`).
     Pull,
-    /// The server posts each observation to `url` and reads `{"moves": M}` back.
+    /// The server posts each observation to `url` and reads `{"seq": S, "moves": M}` back.
     Webhook {
-        /// Where to post.
+        /// Where to post: an `http://` URL.
         url: String,
     },
 }
@@ -134,6 +147,18 @@ impl TournamentSpec {
             return Err(format!("`concurrency` must be 1 to 16, not {concurrency}"));
         }
         self.concurrency = Some(concurrency);
+        if let Some(t) = self.webhook_timeout_ms
+            && !(1..=MAX_WEBHOOK_TIMEOUT_MS).contains(&t)
+        {
+            return Err(format!(
+                "`webhook_timeout_ms` must be 1 to {MAX_WEBHOOK_TIMEOUT_MS}, not {t}"
+            ));
+        }
+        if let Some(a) = self.webhook_attempts
+            && !(1..=10).contains(&a)
+        {
+            return Err(format!("`webhook_attempts` must be 1 to 10, not {a}"));
+        }
         if self.claim_timeout == Some(0) {
             return Err("`claim_timeout` must be at least 1 second".into());
         }
@@ -160,11 +185,8 @@ impl TournamentSpec {
             if !seen.insert(e.key()) {
                 return Err(format!("entrant {:?} appears twice", e.key()));
             }
-            if let EntrantKind::Webhook { .. } = e.kind {
-                return Err(format!(
-                    "entrant {:?}: webhook entrants are not supported yet; use kind \"pull\"",
-                    e.key()
-                ));
+            if let EntrantKind::Webhook { url } = &e.kind {
+                check_webhook_url(url).map_err(|err| format!("entrant {:?}: {err}", e.key()))?;
             }
         }
         for (i, cell) in self.cells.iter_mut().enumerate() {
@@ -208,6 +230,19 @@ impl TournamentSpec {
         (self.claim_timeout.unwrap_or(DEFAULT_CLAIM_TIMEOUT_SECS) as i64).saturating_mul(1000)
     }
 
+    /// The time a webhook has to answer one request.
+    pub fn webhook_timeout(&self) -> std::time::Duration {
+        std::time::Duration::from_millis(
+            self.webhook_timeout_ms
+                .unwrap_or(DEFAULT_WEBHOOK_TIMEOUT_MS),
+        )
+    }
+
+    /// The attempts at one webhook request.
+    pub fn webhook_attempts(&self) -> u32 {
+        self.webhook_attempts.unwrap_or(DEFAULT_WEBHOOK_ATTEMPTS)
+    }
+
     /// The game list: entrants x cells x seeds, in that order.
     pub fn slots(&self) -> Vec<Slot> {
         let mut out = Vec::new();
@@ -223,6 +258,24 @@ impl TournamentSpec {
             }
         }
         out
+    }
+}
+
+/// A webhook URL must be absolute `http://` with a host. `https://` is refused: this build
+/// of the server has no TLS client (put a plain-HTTP endpoint, or a local proxy, in front).
+fn check_webhook_url(url: &str) -> Result<(), String> {
+    let parsed =
+        reqwest::Url::parse(url).map_err(|e| format!("`url` {url:?} is not a URL: {e}"))?;
+    match parsed.scheme() {
+        "http" if parsed.host().is_some() => Ok(()),
+        "http" => Err(format!("`url` {url:?} has no host")),
+        "https" => Err(format!(
+            "`url` {url:?}: https webhooks are not supported by this server (no TLS client); \
+             use an http:// URL"
+        )),
+        other => Err(format!(
+            "`url` {url:?} has scheme {other:?}; an http:// URL is accepted"
+        )),
     }
 }
 
@@ -269,8 +322,25 @@ mod tests {
             ))
             .is_err()
         );
-        let mut c = base(json!([dfs]), cell);
+        let mut c = base(json!([dfs]), cell.clone());
         c["concurrency"] = json!(17);
         assert!(spec(c).unwrap_err().contains("concurrency"));
+        let hook =
+            |url: &str| json!([{"name": "w", "version": "1", "kind": "webhook", "url": url}]);
+        assert!(spec(base(hook("http://127.0.0.1:9/play"), cell.clone())).is_ok());
+        for (url, says) in [
+            ("ftp://x/y", "scheme"),
+            ("https://example.invalid/", "https"),
+            ("not a url", "not a URL"),
+        ] {
+            let err = spec(base(hook(url), cell.clone())).unwrap_err();
+            assert!(err.contains(says), "{url}: {err}");
+        }
+        let mut c = base(hook("http://127.0.0.1:9/"), cell.clone());
+        c["webhook_timeout_ms"] = json!(0);
+        assert!(spec(c).unwrap_err().contains("webhook_timeout_ms"));
+        let mut c = base(hook("http://127.0.0.1:9/"), cell);
+        c["webhook_attempts"] = json!(11);
+        assert!(spec(c).unwrap_err().contains("webhook_attempts"));
     }
 }
