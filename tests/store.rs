@@ -1,10 +1,11 @@
-//! The store's contract, written once and checked against every backend: SQLite (a temporary
+//! The store's contract (games and tournaments), written once and checked against every backend: SQLite (a temporary
 //! file) always, PostgreSQL (a fresh schema per test) when `LOWERBOUND_TEST_POSTGRES_URL` names
 //! a server.
 
 mod common;
 
 use lowerbound::game::engine::GameStatus;
+use lowerbound::store::tournaments::{Claimant, EntrantRecord, TournamentGame, TournamentRecord};
 use lowerbound::store::{Ending, GameRecord, MoveRecord, Store, StoreError};
 use serde_json::json;
 
@@ -45,6 +46,12 @@ for_every_backend!(
     an_unknown_game_is_none,
     odd_and_long_ids_are_kept_apart_exactly,
     reopening_keeps_everything_and_migrates_nothing_twice,
+    a_tournament_comes_back_as_it_was_created,
+    concurrent_claims_never_share_a_game,
+    claims_end_only_for_their_holder_and_stale_ones_return,
+    pull_games_sync_with_their_ordinary_games,
+    cancelling_keeps_results_and_hands_out_nothing,
+    a_new_game_token_replaces_the_old_one,
 );
 
 async fn open(url: &str) -> Store {
@@ -319,6 +326,339 @@ async fn reopening_keeps_everything_and_migrates_nothing_twice(url: String) {
         store.append_move("g", &mv(round, "W"), None).await.unwrap();
         store.close().await;
     }
+}
+
+/// A tournament `t` of `pull` games for `p@1` and `house` games, `n` of each.
+async fn tournament(store: &Store, t: &str, n: u64) -> TournamentRecord {
+    let record = TournamentRecord {
+        id: t.into(),
+        name: format!("tournament {t} ✓"),
+        spec: json!({"name": t, "nested": {"f": 0.1}}),
+        token_hash: [0x11; 32],
+        status: "running".into(),
+        games_total: 2 * n,
+    };
+    let entrants = [
+        EntrantRecord {
+            entrant: "p@1".into(),
+            kind: "pull".into(),
+            token_hash: Some([0x22; 32]),
+        },
+        EntrantRecord {
+            entrant: "h@1".into(),
+            kind: "house".into(),
+            token_hash: None,
+        },
+    ];
+    let games: Vec<TournamentGame> = (0..2 * n)
+        .map(|idx| TournamentGame {
+            idx,
+            entrant: if idx < n { "p@1" } else { "h@1" }.into(),
+            kind: if idx < n { "pull" } else { "house" }.into(),
+            cell: (idx % 3) as usize,
+            seed: u64::MAX - idx,
+            game_id: None,
+            status: "pending".into(),
+            reason: None,
+            claimed_by: None,
+        })
+        .collect();
+    store
+        .create_tournament(&record, &entrants, &games)
+        .await
+        .unwrap();
+    record
+}
+
+async fn a_tournament_comes_back_as_it_was_created(url: String) {
+    let store = open(&url).await;
+    let t = tournament(&store, "t1", 3).await;
+    assert_eq!(store.load_tournament("t1").await.unwrap(), Some(t.clone()));
+    assert_eq!(store.load_tournament("t2").await.unwrap(), None);
+    assert_eq!(store.load_tournament("t\0").await.unwrap(), None);
+    assert_eq!(store.list_tournaments().await.unwrap(), vec![t]);
+    assert_eq!(
+        store.running_tournaments().await.unwrap(),
+        vec!["t1".to_string()]
+    );
+    let p = store.tournament_progress("t1").await.unwrap();
+    assert_eq!((p.pending, p.playing, p.done()), (6, 0, 0));
+    let e = store
+        .entrant_by_token("t1", &[0x22; 32])
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!((e.entrant.as_str(), e.kind.as_str()), ("p@1", "pull"));
+    assert_eq!(
+        store.entrant_by_token("t1", &[0x23; 32]).await.unwrap(),
+        None
+    );
+    let outcomes = store.tournament_outcomes("t1").await.unwrap();
+    assert_eq!(outcomes.len(), 6);
+    assert_eq!(outcomes[5].game.seed, u64::MAX - 5);
+    assert_eq!(outcomes[5].game.cell, 2);
+    store.close().await;
+}
+
+async fn concurrent_claims_never_share_a_game(url: String) {
+    let store = open(&url).await;
+    tournament(&store, "t", 20).await;
+    let mut tasks = Vec::new();
+    for i in 0..6 {
+        let store = store.clone();
+        tasks.push(tokio::spawn(async move {
+            let mut got = Vec::new();
+            while let Some(g) = store
+                .claim_tournament_game("t", Claimant::Server, &format!("i{i}"), 1)
+                .await
+                .unwrap()
+            {
+                assert_eq!(g.kind, "house");
+                assert_eq!(g.status, "playing");
+                assert_eq!(g.claimed_by.as_deref(), Some(format!("i{i}").as_str()));
+                got.push(g.idx);
+            }
+            got
+        }));
+    }
+    let mut all = Vec::new();
+    for t in tasks {
+        all.extend(t.await.unwrap());
+    }
+    all.sort();
+    assert_eq!(
+        all,
+        (20..40).collect::<Vec<u64>>(),
+        "each house game exactly once"
+    );
+    // The pull games are only for their entrant.
+    assert!(
+        store
+            .claim_tournament_game("t", Claimant::Pull("x@1"), "i", 1)
+            .await
+            .unwrap()
+            .is_none()
+    );
+    let g = store
+        .claim_tournament_game("t", Claimant::Pull("p@1"), "i", 1)
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(g.idx, 0);
+    let p = store.tournament_progress("t").await.unwrap();
+    assert_eq!((p.pending, p.playing), (19, 21));
+    store.close().await;
+}
+
+async fn claims_end_only_for_their_holder_and_stale_ones_return(url: String) {
+    let store = open(&url).await;
+    tournament(&store, "t", 2).await;
+    let a = store
+        .claim_tournament_game("t", Claimant::Server, "a", 1_000)
+        .await
+        .unwrap()
+        .unwrap();
+    let b = store
+        .claim_tournament_game("t", Claimant::Server, "b", 1_000)
+        .await
+        .unwrap()
+        .unwrap();
+    // Only the holder renews or ends its claim.
+    assert!(!store.renew_claim("t", a.idx, "b", 2_000).await.unwrap());
+    assert!(
+        !store
+            .end_claim("t", a.idx, "b", "finished", None)
+            .await
+            .unwrap()
+    );
+    assert!(store.renew_claim("t", a.idx, "a", 40_000).await.unwrap());
+    // b's claim was last renewed at 1 s: with a 30 s lease it is stale at 35 s, a's is not.
+    store
+        .sync_tournament_games("t", 35_000, 60_000, 30_000)
+        .await
+        .unwrap();
+    let outcomes = store.tournament_outcomes("t").await.unwrap();
+    assert_eq!(outcomes[a.idx as usize].game.status, "playing");
+    assert_eq!(outcomes[b.idx as usize].game.status, "pending");
+    // b comes back too late: the game is no longer its own.
+    assert!(!store.renew_claim("t", b.idx, "b", 36_000).await.unwrap());
+    assert!(
+        !store
+            .end_claim("t", b.idx, "b", "finished", None)
+            .await
+            .unwrap()
+    );
+    let again = store
+        .claim_tournament_game("t", Claimant::Server, "c", 36_000)
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(again.idx, b.idx);
+    assert!(
+        store
+            .end_claim("t", a.idx, "a", "forfeit", Some("why ✓"))
+            .await
+            .unwrap()
+    );
+    // On start of a single-instance database every server game is handed back.
+    store.release_server_games("t").await.unwrap();
+    let outcomes = store.tournament_outcomes("t").await.unwrap();
+    assert_eq!(outcomes[a.idx as usize].game.status, "forfeit");
+    assert_eq!(
+        outcomes[a.idx as usize].game.reason.as_deref(),
+        Some("why ✓")
+    );
+    assert_eq!(outcomes[b.idx as usize].game.status, "pending");
+    assert_eq!(
+        outcomes[b.idx as usize].game.claimed_by.as_deref(),
+        Some("c")
+    );
+    store.finish_tournament("t").await.unwrap();
+    assert_eq!(
+        store.load_tournament("t").await.unwrap().unwrap().status,
+        "finished"
+    );
+    assert!(store.running_tournaments().await.unwrap().is_empty());
+    store.close().await;
+}
+
+async fn pull_games_sync_with_their_ordinary_games(url: String) {
+    let store = open(&url).await;
+    tournament(&store, "t", 3).await;
+    for (i, id) in ["g0", "g1", "g2"].iter().enumerate() {
+        store.create_game(&game(id)).await.unwrap();
+        let g = store
+            .claim_tournament_game("t", Claimant::Pull("p@1"), "i", 1_000)
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(g.idx, i as u64);
+        store.set_tournament_game("t", g.idx, id).await.unwrap();
+    }
+    // g0 finished, g1 truncated, g2 moved at 5 s (so it is seen then, not at its claim).
+    store
+        .append_move("g0", &mv(0, "N"), Some(&finished(1)))
+        .await
+        .unwrap();
+    let truncated = Ending {
+        status: GameStatus::Truncated,
+        result: json!({"status": "truncated"}),
+    };
+    store
+        .append_move("g1", &mv(0, "N"), Some(&truncated))
+        .await
+        .unwrap();
+    store.append_move("g2", &mv(0, "N"), None).await.unwrap();
+    store
+        .sync_tournament_games("t", 5_000, 10_000, 30_000)
+        .await
+        .unwrap();
+    let o = store.tournament_outcomes("t").await.unwrap();
+    assert_eq!(o[0].game.status, "finished");
+    assert_eq!(o[0].result, Some(finished(1).result));
+    assert_eq!(o[1].game.status, "forfeit");
+    assert_eq!(
+        o[1].game.reason.as_deref(),
+        Some("the game was truncated at its step limit")
+    );
+    assert_eq!(o[2].game.status, "playing");
+    // Unmoved for 10 s after it was last seen: back to the pool, with its game and moves.
+    store
+        .sync_tournament_games("t", 14_999, 10_000, 30_000)
+        .await
+        .unwrap();
+    assert_eq!(
+        store.tournament_outcomes("t").await.unwrap()[2].game.status,
+        "playing"
+    );
+    store
+        .sync_tournament_games("t", 15_000, 10_000, 30_000)
+        .await
+        .unwrap();
+    let o = store.tournament_outcomes("t").await.unwrap();
+    assert_eq!(o[2].game.status, "pending");
+    assert_eq!(o[2].game.game_id.as_deref(), Some("g2"));
+    assert_eq!(load(&store, "g2").await.1.len(), 1);
+    store.close().await;
+}
+
+async fn cancelling_keeps_results_and_hands_out_nothing(url: String) {
+    let store = open(&url).await;
+    tournament(&store, "t", 3).await;
+    let a = store
+        .claim_tournament_game("t", Claimant::Server, "a", 1)
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(
+        store
+            .end_claim("t", a.idx, "a", "finished", None)
+            .await
+            .unwrap()
+    );
+    let b = store
+        .claim_tournament_game("t", Claimant::Server, "a", 1)
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(
+        store.cancel_tournament("t").await.unwrap().as_deref(),
+        Some("cancelled")
+    );
+    assert_eq!(store.cancel_tournament("nope").await.unwrap(), None);
+    let p = store.tournament_progress("t").await.unwrap();
+    assert_eq!(
+        (p.pending, p.playing, p.finished, p.cancelled),
+        (0, 0, 1, 5)
+    );
+    // The player of b finds its game gone; nothing is handed out any more.
+    assert!(
+        !store
+            .end_claim("t", b.idx, "a", "finished", None)
+            .await
+            .unwrap()
+    );
+    assert!(
+        store
+            .claim_tournament_game("t", Claimant::Server, "a", 1)
+            .await
+            .unwrap()
+            .is_none()
+    );
+    assert!(
+        store
+            .claim_tournament_game("t", Claimant::Pull("p@1"), "a", 1)
+            .await
+            .unwrap()
+            .is_none()
+    );
+    store.finish_tournament("t").await.unwrap();
+    assert_eq!(
+        store.load_tournament("t").await.unwrap().unwrap().status,
+        "cancelled"
+    );
+    assert_eq!(
+        store.cancel_tournament("t").await.unwrap().as_deref(),
+        Some("cancelled")
+    );
+    assert_eq!(store.tournament_progress("t").await.unwrap(), p);
+    store.close().await;
+}
+
+async fn a_new_game_token_replaces_the_old_one(url: String) {
+    let store = open(&url).await;
+    store.create_game(&game("g")).await.unwrap();
+    store.set_game_token_hash("g", &[0x77; 32]).await.unwrap();
+    let (g, _) = load(&store, "g").await;
+    assert_eq!(g.token_hash, [0x77; 32]);
+    assert_eq!(
+        GameRecord {
+            token_hash: [0x5a; 32],
+            ..g
+        },
+        game("g")
+    );
+    store.close().await;
 }
 
 #[tokio::test]
