@@ -807,3 +807,60 @@ async fn two_instances_on_one_postgres_share_a_tournament() {
     })
     .await;
 }
+
+/// A ratio's numerator and denominator, whether sent as numbers or strings.
+fn fraction(r: &Value) -> (u128, u128) {
+    let part = |v: &Value| match v {
+        Value::String(s) => s.parse().unwrap(),
+        other => other.as_u64().unwrap() as u128,
+    };
+    (part(&r["num"]), part(&r["den"]))
+}
+
+#[tokio::test]
+async fn dfs_nears_two_on_large_corridors_and_each_version_is_ranked_apart() {
+    let app = TestApp::start().await;
+    let qs = [10u64, 40, 100];
+    let cells: Vec<Value> = qs
+        .iter()
+        .map(|q| json!({"adversary": "grid/corridor-2@1", "params": {"q": q}}))
+        .collect();
+    let t = create(
+        &app,
+        json!({"name": "corridor", "concurrency": 3, "cells": cells,
+               "entrants": [entrant("dfs", "dfs"),
+                            {"name": "dfs", "version": "2", "kind": "house", "strategy": "smartdfs"}]}),
+    )
+    .await;
+    let id = t["id"].as_str().unwrap();
+    wait_finished(&app, id).await;
+    let b = board(&app, id).await;
+    assert_eq!(
+        b["rows"].as_array().unwrap().len(),
+        2,
+        "one row per version: {b}"
+    );
+    let dfs = row(&b, "dfs@1");
+    assert_eq!(dfs["games"], 3);
+    let mut last = 0.0;
+    for (cell, q) in dfs["per_cell"].as_array().unwrap().iter().zip(qs) {
+        // Theorem 2.2 (spec/corridor-2.md): no robot does better than 1 + t/(t + 4) with
+        // t = 2 ceil(q/2); the bound tends to 2, and so does what DFS gets.
+        let t = (2 * q.div_ceil(2)) as u128;
+        let (num, den) = fraction(&cell["worst"]);
+        assert!(
+            num * (t + 4) >= den * (2 * t + 4),
+            "below the bound at q = {q}: {cell}"
+        );
+        assert!(num < 2 * den, "DFS stays below 2: {cell}");
+        let v = value(&cell["worst"]);
+        assert!(v > last, "the ratio grows with q: {v} after {last}");
+        last = v;
+    }
+    assert!(last > 1.98, "DFS's worst near 2 at q = 100: {last}");
+    assert_eq!(dfs["worst"], dfs["per_cell"][2]["worst"]);
+    let v2 = row(&b, "dfs@2");
+    assert_eq!(v2["games"], 3);
+    assert_ne!(v2["worst_game"], dfs["worst_game"]);
+    app.stop().await;
+}

@@ -155,6 +155,23 @@ fn replayed(record: &GameRecord, moves: &[MoveRecord]) -> Result<(Game, Value), 
 /// How a server player's game ended, as the tournament records it.
 type Ended = (&'static str, Option<String>);
 
+/// A game the server plays, claimed and loaded.
+#[derive(Clone, Copy)]
+struct ServerGame<'a> {
+    /// The tournament id.
+    id: &'a str,
+    /// The tournament game.
+    tg: &'a TournamentGame,
+    /// The ordinary game.
+    record: &'a GameRecord,
+    /// Its stored move requests.
+    moves: &'a [MoveRecord],
+    /// Its move token.
+    token: &'a str,
+    /// Cancelled when the player must stop.
+    stop: &'a CancellationToken,
+}
+
 /// Why a server player stopped before its game ended.
 enum Stopped {
     /// The server is shutting down, the tournament was cancelled, or the claim was lost.
@@ -521,15 +538,17 @@ impl Tournaments {
         let Some((record, moves)) = self.store().load_game(&game_id).await? else {
             return Err(StoreError::Corrupt(format!("game {game_id} is missing")));
         };
+        let game = ServerGame {
+            id,
+            tg,
+            record: &record,
+            moves: &moves,
+            token: &token,
+            stop,
+        };
         let played = match &entrant.kind {
-            EntrantKind::House { strategy } => {
-                self.play_house(id, strategy, tg, &record, &moves, &token, stop)
-                    .await?
-            }
-            EntrantKind::Webhook { url } => {
-                self.play_webhook(id, spec, url, tg, &record, &moves, &token, stop)
-                    .await?
-            }
+            EntrantKind::House { strategy } => self.play_house(&game, strategy).await?,
+            EntrantKind::Webhook { url } => self.play_webhook(&game, spec, url).await?,
             EntrantKind::Pull => {
                 return forfeit("a pull entrant's game cannot be played by the server".into());
             }
@@ -558,14 +577,17 @@ impl Tournaments {
     /// when it had to give up.
     async fn play_house(
         &self,
-        id: &str,
+        game: &ServerGame<'_>,
         strategy: &str,
-        tg: &TournamentGame,
-        record: &GameRecord,
-        moves: &[MoveRecord],
-        token: &str,
-        stop: &CancellationToken,
     ) -> Result<Result<Option<String>, Stopped>, StoreError> {
+        let ServerGame {
+            id,
+            tg,
+            record,
+            moves,
+            token,
+            stop,
+        } = *game;
         let stored_total: u64 = moves.iter().map(|m| m.applied).sum();
         let mut seq = moves.len() as u64;
         let game_spec = GameSpec {
@@ -650,20 +672,22 @@ impl Tournaments {
     /// Plays a webhook entrant on game `record` from its stored `moves`: each observation is
     /// posted to `url` and the answer applied for the asked `seq` only. `Ok(Some(reason))`
     /// when the game is forfeit.
-    #[allow(clippy::too_many_arguments)]
     async fn play_webhook(
         &self,
-        id: &str,
+        game: &ServerGame<'_>,
         spec: &TournamentSpec,
         url: &str,
-        tg: &TournamentGame,
-        record: &GameRecord,
-        moves: &[MoveRecord],
-        token: &str,
-        stop: &CancellationToken,
     ) -> Result<Result<Option<String>, Stopped>, StoreError> {
-        let (game, mut observation) = replayed(record, moves)?;
-        if game.status() != GameStatus::Running {
+        let ServerGame {
+            id,
+            tg,
+            record,
+            moves,
+            token,
+            stop,
+        } = *game;
+        let (replay, mut observation) = replayed(record, moves)?;
+        if replay.status() != GameStatus::Running {
             return Ok(Ok(None));
         }
         let mut seq = moves.len() as u64;
