@@ -690,7 +690,7 @@ fn printed_rows(out: &str) -> Vec<Vec<String>> {
 }
 
 #[tokio::test]
-async fn the_cli_runs_a_spec_file_and_shows_the_leaderboard_the_api_has() {
+async fn the_cli_runs_shows_and_cancels_as_the_api_says() {
     let app = TestApp::start().await;
     let dir = tempfile::tempdir().unwrap();
     let spec = dir.path().join("spec.json");
@@ -759,6 +759,47 @@ async fn the_cli_runs_a_spec_file_and_shows_the_leaderboard_the_api_has() {
         .unwrap();
     assert!(!missing.status.success());
     assert!(String::from_utf8_lossy(&missing.stderr).contains("there is no tournament"));
+    // A tournament a pull entrant never plays runs until its organiser cancels it.
+    let waiting = create(
+        &app,
+        json!({"name": "waiting", "entrants": [{"name": "p", "version": "1", "kind": "pull"}],
+               "cells": [{"adversary": "grid/corridor-2@1", "params": {"q": 3}}]}),
+    )
+    .await;
+    let wid = waiting["id"].as_str().unwrap();
+    let cancel = |token: &str| {
+        tokio::process::Command::new(bin)
+            .args([
+                "tournament",
+                "cancel",
+                wid,
+                "--token",
+                token,
+                "--server",
+                &app.url,
+            ])
+            .output()
+    };
+    let refused = cancel("not-the-token").await.unwrap();
+    assert!(!refused.status.success());
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("organiser token"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
+    let done = cancel(waiting["token"].as_str().unwrap()).await.unwrap();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let out = String::from_utf8(done.stdout).unwrap();
+    assert!(
+        out.starts_with(&format!("tournament waiting ({wid}): cancelled, 0/1 games")),
+        "{out}"
+    );
+    let (_, _, s) = app.get(&format!("/v1/tournaments/{wid}")).await;
+    assert_eq!(s["status"], "cancelled");
     app.stop().await;
 }
 

@@ -1,4 +1,5 @@
-//! `lowerbound tournament run|show`: run a tournament on a server and show its leaderboard.
+//! `lowerbound tournament run|show|cancel`: run a tournament on a server, show its
+//! leaderboard, cancel it.
 
 use super::ratio_text;
 use serde_json::Value;
@@ -26,6 +27,18 @@ pub enum TournamentCommand {
         #[arg(long, default_value = "http://127.0.0.1:8080")]
         server: String,
     },
+    /// Cancel a running tournament (its results so far stay), then print its leaderboard.
+    Cancel {
+        /// The tournament id.
+        id: String,
+        /// The organiser's token, the `token` of the creation reply (`tournament run` prints
+        /// it).
+        #[arg(long, env = "LOWERBOUND_TOURNAMENT_TOKEN", hide_env_values = true)]
+        token: String,
+        /// The server's base URL.
+        #[arg(long, default_value = "http://127.0.0.1:8080")]
+        server: String,
+    },
 }
 
 async fn request(
@@ -34,9 +47,22 @@ async fn request(
     url: &str,
     body: Option<&Value>,
 ) -> Result<Value, String> {
+    authorised_request(http, method, url, body, None).await
+}
+
+async fn authorised_request(
+    http: &reqwest::Client,
+    method: reqwest::Method,
+    url: &str,
+    body: Option<&Value>,
+    token: Option<&str>,
+) -> Result<Value, String> {
     let mut req = http.request(method, url);
     if let Some(b) = body {
         req = req.json(b);
+    }
+    if let Some(t) = token {
+        req = req.bearer_auth(t);
     }
     let res = req.send().await.map_err(|e| format!("{url}: {e}"))?;
     let status = res.status();
@@ -56,6 +82,7 @@ pub async fn run(command: &TournamentCommand) -> ExitCode {
     let outcome = match command {
         TournamentCommand::Run { spec, server } => run_spec(spec, server).await,
         TournamentCommand::Show { id, server } => show(id, server).await,
+        TournamentCommand::Cancel { id, token, server } => cancel(id, token, server).await,
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
@@ -82,6 +109,10 @@ async fn run_spec(path: &PathBuf, server: &str) -> Result<(), String> {
     .await?;
     let id = created["id"].as_str().unwrap_or_default().to_string();
     eprintln!("tournament {id}");
+    eprintln!(
+        "organiser token (to cancel): {}",
+        created["token"].as_str().unwrap_or("")
+    );
     if let Some(tokens) = created["entrant_tokens"].as_object() {
         for (entrant, token) in tokens {
             eprintln!("entrant token {entrant}: {}", token.as_str().unwrap_or(""));
@@ -113,6 +144,19 @@ async fn run_spec(path: &PathBuf, server: &str) -> Result<(), String> {
     }
     bar.finish();
     show(&id, server).await
+}
+
+async fn cancel(id: &str, token: &str, server: &str) -> Result<(), String> {
+    let base = server.trim_end_matches('/');
+    authorised_request(
+        &reqwest::Client::new(),
+        reqwest::Method::POST,
+        &format!("{base}/v1/tournaments/{id}/cancel"),
+        None,
+        Some(token),
+    )
+    .await?;
+    show(id, server).await
 }
 
 async fn show(id: &str, server: &str) -> Result<(), String> {
