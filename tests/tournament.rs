@@ -240,6 +240,7 @@ async fn a_pull_entrant_plays_its_games() {
     assert_ne!(second["game"]["id"], first["id"], "{second}");
     tokio::time::sleep(Duration::from_millis(2200)).await;
     let mut seen = Vec::new();
+    let mut secrets = Vec::new();
     loop {
         let (st, _, next) = app.call(Method::POST, &path, None, Some(&token)).await;
         assert_eq!(st, 200, "{next}");
@@ -251,6 +252,7 @@ async fn a_pull_entrant_plays_its_games() {
             assert_eq!(game["seq"], 1, "its moves stayed: {game}");
         }
         seen.push(game["id"].as_str().unwrap().to_string());
+        secrets.push(game["token"].as_str().unwrap().to_string());
         if game["id"] == first["id"] {
             // The same player resumes: it remembers what it saw before.
             play_pull_game(&app, &game, strategy.as_mut()).await;
@@ -275,6 +277,30 @@ async fn a_pull_entrant_plays_its_games() {
         .unwrap();
     assert_eq!(mine["games"], 4, "{b}");
     assert_eq!(mine["forfeits"], 0, "{b}");
+    // Tokens are stored as SHA-256 hashes only: none of the secrets is in the database.
+    secrets.push(t["token"].as_str().unwrap().to_string());
+    secrets.push(token.clone());
+    secrets.push(first["token"].as_str().unwrap().to_string());
+    let path = app
+        .database_url
+        .strip_prefix("sqlite://")
+        .and_then(|p| p.split('?').next())
+        .unwrap()
+        .to_string();
+    let mut stored = Vec::new();
+    for suffix in ["", "-wal"] {
+        if let Ok(bytes) = std::fs::read(format!("{path}{suffix}")) {
+            stored.extend(bytes);
+        }
+    }
+    assert!(stored.len() > 4096, "the database was read");
+    for secret in &secrets {
+        assert_eq!(secret.len(), 48);
+        assert!(
+            !stored.windows(secret.len()).any(|w| w == secret.as_bytes()),
+            "a token is stored in plain text"
+        );
+    }
     app.stop().await;
 }
 
