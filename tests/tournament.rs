@@ -931,3 +931,111 @@ async fn dfs_nears_two_on_large_corridors_and_each_version_is_ranked_apart() {
     assert_ne!(v2["worst_game"], dfs["worst_game"]);
     app.stop().await;
 }
+
+/// A DFS webhook that hangs the first time it is asked for seq 5, after telling the test so;
+/// it records whether each request said `resumed`.
+#[derive(Default)]
+struct HangingHook {
+    inner: DfsHook,
+    resumed: Vec<(u64, bool)>,
+    hung: Option<tokio::sync::mpsc::UnboundedSender<()>>,
+}
+
+async fn hanging_dfs(
+    State(hook): State<Arc<Mutex<HangingHook>>>,
+    Json(req): Json<Value>,
+) -> Response {
+    let game = req["game"].as_str().unwrap().to_string();
+    let seq = req["seq"].as_u64().unwrap();
+    let (moves, hang) = {
+        let mut h = hook.lock().unwrap();
+        h.resumed.push((seq, req["resumed"].as_bool().unwrap()));
+        let d = &mut h.inner;
+        let asked = {
+            let n = d.asked.entry((game.clone(), seq)).or_insert(0);
+            *n += 1;
+            *n
+        };
+        let moves = match d.answers.get(&(game.clone(), seq)) {
+            Some(m) => m.clone(),
+            None => {
+                let s = d.strategies.entry(game.clone()).or_insert_with(|| {
+                    let mut s =
+                        strategy_for("dfs", req["adversary"].as_str().unwrap(), None).unwrap();
+                    s.start(&req).unwrap();
+                    s
+                });
+                let m = s.moves(&req["observation"]).expect("DFS has a move");
+                d.answers.insert((game.clone(), seq), m.clone());
+                m
+            }
+        };
+        let hang = (seq == 5 && asked == 1).then(|| h.hung.take()).flatten();
+        (moves, hang)
+    };
+    if let Some(tell) = hang {
+        tell.send(()).unwrap();
+        tokio::time::sleep(Duration::from_secs(30)).await;
+    }
+    Json(json!({"seq": seq, "moves": moves})).into_response()
+}
+
+#[tokio::test]
+async fn a_webhook_game_resumes_after_a_restart_from_its_stored_moves() {
+    let (tell, mut hung) = tokio::sync::mpsc::unbounded_channel();
+    let hook = Arc::new(Mutex::new(HangingHook {
+        hung: Some(tell),
+        ..HangingHook::default()
+    }));
+    let url = serve(
+        axum::Router::new()
+            .route("/play", post(hanging_dfs))
+            .with_state(hook.clone()),
+    )
+    .await;
+    let spec = json!({"name": "resume", "webhook_timeout_ms": 500,
+        "entrants": [{"name": "hook", "version": "1", "kind": "webhook", "url": format!("{url}/play")},
+                     entrant("dfs", "dfs")],
+        "cells": [{"adversary": "grid/corridor-2@1", "params": {"q": 6}}]});
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("t.db");
+    let app = TestApp::start_on(db.clone()).await;
+    let t = create(&app, spec).await;
+    let id = t["id"].as_str().unwrap().to_string();
+    tokio::time::timeout(Duration::from_secs(60), hung.recv())
+        .await
+        .expect("the webhook is asked for seq 5");
+    app.stop().await;
+    let app = TestApp::start_on(db).await;
+    wait_finished(&app, &id).await;
+    let games = tournament_games(&app, &id).await;
+    let (h, d) = (&games[0], &games[1]);
+    assert_eq!(
+        (h["entrant"].as_str(), h["status"].as_str()),
+        (Some("hook@1"), Some("finished"))
+    );
+    let (_, _, hr) = app
+        .get(&format!("/v1/games/{}/result", h["game"].as_str().unwrap()))
+        .await;
+    let (_, _, dr) = app
+        .get(&format!("/v1/games/{}/result", d["game"].as_str().unwrap()))
+        .await;
+    assert!(check("dfs", &hr).is_empty(), "{hr}");
+    assert_eq!(hr["steps"], dr["steps"], "the same walk as DFS in process");
+    let resumed = hook.lock().unwrap().resumed.clone();
+    // Seq 0 to 5, then after the restart seq 5 again, marked resumed, then on unmarked.
+    let at = resumed
+        .iter()
+        .position(|&(seq, r)| seq == 5 && r)
+        .expect("a resumed request");
+    assert_eq!(at, 6, "{resumed:?}");
+    assert!(
+        resumed[..6]
+            .iter()
+            .enumerate()
+            .all(|(i, &(seq, r))| seq == i as u64 && !r),
+        "{resumed:?}"
+    );
+    assert!(resumed[7..].iter().all(|&(_, r)| !r), "{resumed:?}");
+    app.stop().await;
+}
