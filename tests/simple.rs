@@ -232,6 +232,73 @@ fn smartdfs_meets_theorems_2_9_and_2_12_on_random_simple_polygons() {
     }
 }
 
+/// Polygons on which an earlier SmartDFS, which ordered the components at a split cell by
+/// their distance to the start cell instead of by the thesis' layer types, broke Theorem 2.9
+/// (steps it took, the bound C + E/2 - 3 in brackets): it left a pocket enclosed by visited
+/// cells for last, and paid for the walk back to it.
+const THEOREM_2_9_REGRESSIONS: &[(u64, usize)] = &[
+    (121, 150),  // 204 (201)
+    (2688, 200), // 268 (267)
+    (2749, 200), // 274 (261)
+    (2060, 300), // 412 (394)
+];
+
+#[test]
+fn smartdfs_keeps_theorem_2_9_where_ordering_by_distance_broke_it() {
+    for &(seed, cells) in THEOREM_2_9_REGRESSIONS {
+        let p = random_simple_polygon(cells, seed);
+        assert!(p.is_simple());
+        check_smartdfs(&p, &format!("seed {seed}, {cells} cells"));
+    }
+}
+
+/// Plays SmartDFS on `p` through `grid/map@1` without the OPT certificate (the sweep checks
+/// only Theorem 2.9, which needs C and E, not OPT); returns the steps.
+fn smartdfs_steps(p: &Polygon) -> u64 {
+    let rows = p.drawing(Cell::ORIGIN).rows;
+    let setup = grid_setup("grid/map@1", &json!({ "rows": rows })).unwrap();
+    let mut game = GridGame::new(setup.adversary, setup.default_max_steps);
+    assert_eq!(
+        play_grid(&mut game, &mut SmartDfs::new()),
+        GridStatus::Finished
+    );
+    // Finished means every revealed free cell is visited and the robot is home; in a
+    // connected polygon that is every cell.
+    assert_eq!(game.state().known.visited_count(), p.len());
+    game.state().steps
+}
+
+/// Theorem 2.9 on `seeds` x the assorted sizes; returns how many polygons were checked.
+fn sweep_theorem_2_9(seeds: std::ops::Range<u64>) -> usize {
+    let mut checked = 0;
+    for seed in seeds {
+        for cells in [2, 3, 5, 7, 12, 20, 30, 45, 60, 80, 100, 150, 200, 300, 500] {
+            let p = random_simple_polygon(cells, seed);
+            let steps = smartdfs_steps(&p);
+            let (c, e) = (p.len() as u64, p.boundary_edges() as u64);
+            assert!(
+                2 * steps + 6 <= 2 * c + e,
+                "seed {seed}, {cells} cells: Theorem 2.9: {steps} steps > C + E/2 - 3 = {c} + {e}/2 - 3"
+            );
+            checked += 1;
+        }
+    }
+    checked
+}
+
+#[test]
+fn smartdfs_meets_theorem_2_9_on_thousands_of_random_simple_polygons() {
+    assert_eq!(sweep_theorem_2_9(0..300), 4500);
+}
+
+/// The long sweep (45 000 polygons, about a minute in release):
+/// `cargo test --release --test simple -- --ignored`.
+#[test]
+#[ignore = "long: run with --ignored"]
+fn smartdfs_meets_theorem_2_9_on_the_long_sweep() {
+    assert_eq!(sweep_theorem_2_9(300..3300), 45_000);
+}
+
 #[test]
 fn smartdfs_meets_the_theorems_on_the_blocks_and_on_chains() {
     let tree = tree_9_8();

@@ -3,7 +3,8 @@
 
 use super::GridStrategy;
 use crate::game::grid::{Cell, CellMap, Dir, Knowledge};
-use std::collections::VecDeque;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 /// SmartDFS, the 4/3-competitive exploration of simple grid polygons (thesis Algorithm 2.2,
 /// Theorems 2.9 and 2.12).
@@ -17,14 +18,18 @@ use std::collections::VecDeque;
 ///   two or more groups separated, in the ring of eight cells around it, by visited or blocked
 ///   cells, the unvisited part of the polygon splits there (in a simple polygon the separating
 ///   cells join into a closed curve: visited cells are connected, blocked cells reach the
-///   outside, and the visited region touches the boundary). The components are then explored
-///   "in the reversed order of their distances to the start cell" (Section 2.2.1): the group
-///   next to the visited cells nearest the current start cell (the component of type III,
-///   partially surrounded by the current layer) comes last; the others are explored first,
-///   recursively with the split cell as their start cell. Ties keep the left-hand order.
+///   outside, and the visited region touches the boundary). The order of the components
+///   follows the thesis' layer bookkeeping ("Visiting Order", Section 2.2.2): every cell is
+///   marked with its layer on the first visit, and a component's type is read off the layers
+///   of the two ring cells that close its group. The component of type III (partially
+///   surrounded by the current layer: it holds the rest of the layer and the way back to the
+///   start cell) is explored last; without one, the group of the first left-hand step is, as
+///   the thesis' "omit the first possible step" asks. The other components are explored
+///   first, each recursively with the split cell as its start cell, in left-hand order.
 ///
-/// The split test is local and O(1); ordering a split costs one breadth-first search over the
-/// visited cells, and each return walk one search that stops at its target.
+/// Every decision is local: the layer and split tests look at the eight cells around the
+/// robot, and each return walk is an A* search that stays near the walk. The work per move
+/// does not grow with the polygon.
 #[derive(Clone, Debug)]
 pub struct SmartDfs {
     stack: Vec<Frame>,
@@ -35,19 +40,18 @@ pub struct SmartDfs {
     splits: u64,
     /// Where the robot started (set on the first call).
     start: Cell,
+    /// The layer of every visited cell, recorded on the first visit.
+    layers: CellMap<u32>,
 }
 
-/// One `ExploreCell`: the cell, its start cell (the current component's), and its
-/// `ExploreStep`s in the order it makes them.
+/// One `ExploreCell`: the cell and its `ExploreStep`s in the order it makes them.
 #[derive(Clone, Copy, Debug)]
 struct Frame {
     cell: Cell,
     /// The direction the cell was entered in (the start: the initial direction).
     dir: Dir,
-    /// The start cell of the component this cell belongs to.
-    home: Cell,
     /// The order of the steps, decided when the robot first stands on the cell.
-    order: Option<[(Dir, Cell); 4]>,
+    order: Option<[Dir; 4]>,
     next: u8,
 }
 
@@ -81,6 +85,7 @@ impl Default for SmartDfs {
             plan: Vec::new(),
             splits: 0,
             start: Cell::ORIGIN,
+            layers: CellMap::default(),
         }
     }
 }
@@ -105,26 +110,35 @@ impl SmartDfs {
             .unwrap_or(Dir::S)
     }
 
-    /// The order of `ExploreStep`s at `cell`, entered in `dir`, in component `home`: the
-    /// left-hand rule `ccw(dir), dir, cw(dir)` (then `reverse(dir)`, which is visited except at
-    /// the start), reordered if `cell` is a split cell. Each step carries the start cell of
-    /// the component it explores.
-    fn order(&mut self, cell: Cell, dir: Dir, home: Cell, known: &Knowledge) -> [(Dir, Cell); 4] {
+    /// The order of `ExploreStep`s at `cell`, entered in `dir`: the left-hand rule
+    /// `ccw(dir), dir, cw(dir)` (then `reverse(dir)`, which is visited except at the start),
+    /// reordered if `cell` is a split cell. Also records the cell's layer.
+    fn order(&mut self, cell: Cell, dir: Dir, known: &Knowledge) -> [Dir; 4] {
         let lhr = [dir.ccw(), dir, dir.cw(), dir.reverse()];
-        let mut order = lhr.map(|d| (d, home));
+        let ring_cell = |i: usize| {
+            let (dx, dy) = RING[i];
+            Cell::new(cell.x + dx, cell.y + dy)
+        };
+        // The layer (Definition 2.4) as far as the robot can tell: one more than the lowest
+        // layer among the visited cells around, walls counting as layer 0.
+        let layer = (0..8)
+            .filter_map(|i| layer_of(&self.layers, known, ring_cell(i)))
+            .min()
+            .map_or(1, |l| l + 1);
+        self.layers.insert(cell, layer);
+        let layer_of = |c: Cell| layer_of(&self.layers, known, c);
         let fresh = |c: Cell| known.is_free(c) && !known.is_visited(c);
         let open: Vec<Dir> = lhr.into_iter().filter(|d| fresh(cell.step(*d))).collect();
         if open.len() < 2 {
-            return order;
+            return lhr;
         }
         // Runs of ring cells not known to be closed (unknown cells count as open, so a split
         // is never reported where there might be none).
-        let ring_open: [bool; 8] = RING.map(|(dx, dy)| {
-            let c = Cell::new(cell.x + dx, cell.y + dy);
-            !(known.is_visited(c) || known.is_blocked(c))
+        let ring_open: [bool; 8] = std::array::from_fn(|i| {
+            !(known.is_visited(ring_cell(i)) || known.is_blocked(ring_cell(i)))
         });
         let Some(first_closed) = (0..8).find(|&i| !ring_open[i]) else {
-            return order;
+            return lhr;
         };
         let mut run_of = [usize::MAX; 8];
         let mut runs = 0;
@@ -145,68 +159,34 @@ impl SmartDfs {
             }
         }
         if groups.len() < 2 {
-            return order;
+            return lhr;
         }
         self.splits += 1;
-        // Distances through visited cells from the component's start cell.
-        let targets: Vec<Cell> = open
+        // The component's type (thesis p. 26) from the layers of the two ring cells that
+        // close the group's run: both of the current layer, type I (surrounded by it);
+        // neither, type II (not surrounded); one, type III (partially surrounded).
+        let in_layer = |i: usize| layer_of(ring_cell(i)).is_some_and(|l| l >= layer);
+        let borders_in_layer = |g: usize| {
+            (0..8)
+                .filter(|&i| run_of[i] == g)
+                .flat_map(|i| [(i + 7) % 8, (i + 1) % 8])
+                .filter(|&j| !ring_open[j] && in_layer(j))
+                .count()
+        };
+        let type_iii: Vec<usize> = groups
             .iter()
-            .flat_map(|d| {
-                let n = cell.step(*d);
-                n.neighbours()
-                    .into_iter()
-                    .filter(|v| *v != cell && known.is_visited(*v))
-            })
-            .chain([cell])
+            .copied()
+            .filter(|&g| borders_in_layer(g) == 1)
             .collect();
-        let dist = visited_distances(known, home, &targets);
-        let far = u64::from(u32::MAX);
-        let d_cell = dist.get(&cell).map_or(far, |&d| u64::from(d));
-        let group_distance = |g: usize| {
-            open.iter()
-                .filter(|d| group(**d) == g)
-                .map(|d| {
-                    let n = cell.step(*d);
-                    n.neighbours()
-                        .into_iter()
-                        .filter(|v| *v != cell)
-                        .filter_map(|v| dist.get(&v).map(|&x| u64::from(x)))
-                        .min()
-                        .unwrap_or(d_cell)
-                        .min(d_cell)
-                        + 1
-                })
-                .min()
-                .unwrap_or(far)
-        };
-        // Whether the group's run of the ring ends at a wall: such a group continues along
-        // the boundary of the current layer (toward where the layer began), while a group
-        // whose run ends at visited cells on both sides is enclosed by the layer.
-        let ring_cell = |i: usize| {
-            let (dx, dy) = RING[i];
-            Cell::new(cell.x + dx, cell.y + dy)
-        };
-        let walled = |g: usize| {
-            (0..8).any(|i| {
-                run_of[i] == g
-                    && [(i + 1) % 8, (i + 7) % 8]
-                        .into_iter()
-                        .any(|j| !ring_open[j] && known.is_blocked(ring_cell(j)))
-            })
-        };
-        // Farthest first, enclosed before walled; the sort is stable, so remaining ties keep
-        // the left-hand order.
-        let mut ranked: Vec<(usize, u64, bool)> = groups
-            .iter()
-            .map(|&g| (g, group_distance(g), walled(g)))
-            .collect();
-        ranked.sort_by_key(|&(_, d, w)| (std::cmp::Reverse(d), w));
-        let last = ranked.last().expect("two groups").0;
+        // The type III component is explored last; without one, the group of the first
+        // left-hand step (which leads toward the start cell).
+        let last = type_iii.last().copied().unwrap_or(groups[0]);
+        let mut order = lhr;
         let mut k = 0;
-        for &(g, _, _) in &ranked {
+        for g in groups.iter().copied().filter(|&g| g != last).chain([last]) {
             for &d in &open {
                 if group(d) == g {
-                    order[k] = (d, if g == last { home } else { cell });
+                    order[k] = d;
                     k += 1;
                 }
             }
@@ -214,7 +194,7 @@ impl SmartDfs {
         // The closed directions keep their places after the open ones (they are skipped).
         for d in lhr {
             if !open.contains(&d) {
-                order[k] = (d, home);
+                order[k] = d;
                 k += 1;
             }
         }
@@ -222,45 +202,41 @@ impl SmartDfs {
     }
 }
 
-/// Breadth-first distances from `from` through visited cells, until every target is found.
-fn visited_distances(known: &Knowledge, from: Cell, targets: &[Cell]) -> CellMap<u32> {
-    let mut dist = CellMap::default();
-    dist.insert(from, 0);
-    let mut left = targets.iter().filter(|t| **t != from).count();
-    let mut queue = VecDeque::from([from]);
-    while let Some(c) = queue.pop_front() {
-        if left == 0 {
-            break;
-        }
-        let d = dist[&c];
-        for n in c.neighbours() {
-            if known.is_visited(n) && !dist.contains_key(&n) {
-                dist.insert(n, d + 1);
-                if targets.contains(&n) {
-                    left -= 1;
-                }
-                queue.push_back(n);
-            }
-        }
+/// The layer of `c` if the robot knows it: 0 for a wall, the recorded layer of a visited cell.
+fn layer_of(layers: &CellMap<u32>, known: &Knowledge, c: Cell) -> Option<u32> {
+    if known.is_blocked(c) {
+        Some(0)
+    } else {
+        layers.get(&c).copied()
     }
-    dist
 }
 
 /// A shortest walk from `from` to `to` through visited cells, last move first.
+///
+/// A* with the Manhattan distance as the estimate (it never overestimates, so the walk is
+/// shortest): the search stays near the walk instead of spreading over every visited cell, so
+/// its cost follows the walk's length, not the polygon's size. Among equal estimates the
+/// deeper cell goes first, which keeps the search on one shortest walk in open rooms.
 fn walk_to(known: &Knowledge, from: Cell, to: Cell) -> Option<Vec<Dir>> {
     let mut came: CellMap<Dir> = CellMap::default();
-    let mut queue = VecDeque::from([from]);
-    'search: while let Some(c) = queue.pop_front() {
+    let mut cost: CellMap<u32> = CellMap::default();
+    cost.insert(from, 0);
+    let mut queue = BinaryHeap::from([Reverse((from.manhattan(to), Reverse(0u32), from))]);
+    while let Some(Reverse((_, Reverse(g), c))) = queue.pop() {
+        if c == to {
+            break;
+        }
+        if cost.get(&c).is_some_and(|&best| best < g) {
+            continue;
+        }
         for d in Dir::ALL {
             let n = c.step(d);
-            if n == from || came.contains_key(&n) || !known.is_visited(n) {
+            if !known.is_visited(n) || cost.get(&n).is_some_and(|&best| best <= g + 1) {
                 continue;
             }
+            cost.insert(n, g + 1);
             came.insert(n, d);
-            if n == to {
-                break 'search;
-            }
-            queue.push_back(n);
+            queue.push(Reverse((g + 1 + n.manhattan(to), Reverse(g + 1), n)));
         }
     }
     let mut at = to;
@@ -284,7 +260,6 @@ impl GridStrategy for SmartDfs {
             self.stack.push(Frame {
                 cell: position,
                 dir: SmartDfs::initial_dir(position, known),
-                home: position,
                 order: None,
                 next: 0,
             });
@@ -295,14 +270,14 @@ impl GridStrategy for SmartDfs {
                 None => {
                     // Decided on the first visit, with what the robot sees from the cell.
                     debug_assert_eq!(top.cell, position);
-                    let o = self.order(top.cell, top.dir, top.home, known);
+                    let o = self.order(top.cell, top.dir, known);
                     self.stack.last_mut().expect("top").order = Some(o);
                     o
                 }
             };
             let mut next = top.next as usize;
             while next < 4 {
-                let (d, home) = order[next];
+                let d = order[next];
                 let target = top.cell.step(d);
                 if known.is_free(target) && !known.is_visited(target) {
                     if position != top.cell {
@@ -315,7 +290,6 @@ impl GridStrategy for SmartDfs {
                     self.stack.push(Frame {
                         cell: target,
                         dir: d,
-                        home,
                         order: None,
                         next: 0,
                     });
