@@ -1,5 +1,7 @@
 //! In-process moves per second of SmartDFS: against `grid/simple-7-6@1` with 4096 blocks, and
-//! on a seeded random simple polygon of 10 000 cells (`grid/map@1`).
+//! on seeded random simple polygons of 1 000, 10 000 and 100 000 cells (`grid/map@1`). The
+//! moves per second should stay level across the sizes: SmartDFS's work per move does not
+//! grow with the polygon.
 //!
 //! `cargo bench --bench simple`
 
@@ -20,15 +22,22 @@ fn run(id: &str, params: &Value) -> u64 {
 }
 
 fn bench(c: &mut Criterion) {
-    let simple = json!({"blocks": 4096});
-    let rows = random_simple_polygon(10_000, 1).drawing(Cell::ORIGIN).rows;
-    let map = json!({ "rows": rows });
+    let mut cases = vec![(
+        "simple-7-6 4096 blocks".to_string(),
+        "grid/simple-7-6@1",
+        json!({"blocks": 4096}),
+    )];
+    for cells in [1_000, 10_000, 100_000] {
+        let rows = random_simple_polygon(cells, 1).drawing(Cell::ORIGIN).rows;
+        cases.push((
+            format!("random simple polygon {cells} cells"),
+            "grid/map@1",
+            json!({ "rows": rows }),
+        ));
+    }
     let mut group = c.benchmark_group("smartdfs");
     group.sample_size(10);
-    for (name, id, params) in [
-        ("simple-7-6 4096 blocks", "grid/simple-7-6@1", &simple),
-        ("random simple polygon 10000 cells", "grid/map@1", &map),
-    ] {
+    for (name, id, params) in &cases {
         let moves = run(id, params);
         group.throughput(Throughput::Elements(moves));
         group.bench_function(format!("{name} ({moves} moves)"), |b| {

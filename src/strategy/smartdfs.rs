@@ -27,9 +27,9 @@ use std::collections::BinaryHeap;
 ///   the thesis' "omit the first possible step" asks. The other components are explored
 ///   first, each recursively with the split cell as its start cell, in left-hand order.
 ///
-/// Every decision is local: the layer and split tests look at the eight cells around the
-/// robot, and each return walk is an A* search that stays near the walk. The work per move
-/// does not grow with the polygon.
+/// Every split decision is local: the layer, split and type tests look at the eight cells
+/// around the robot, in constant time. Each return walk is an A* search that stays near the
+/// walk, so the work per move does not grow with the polygon (`benches/simple.rs`).
 #[derive(Clone, Debug)]
 pub struct SmartDfs {
     stack: Vec<Frame>,
@@ -162,9 +162,10 @@ impl SmartDfs {
             return lhr;
         }
         self.splits += 1;
-        // The component's type (thesis p. 26) from the layers of the two ring cells that
-        // close the group's run: both of the current layer, type I (surrounded by it);
-        // neither, type II (not surrounded); one, type III (partially surrounded).
+        // The component's type (Section 2.2.2, "Visiting Order") from the layers of the two
+        // ring cells that close the group's run: both of the current layer, type I
+        // (surrounded by it); neither, type II (not surrounded); one, type III (partially
+        // surrounded).
         let in_layer = |i: usize| layer_of(ring_cell(i)).is_some_and(|l| l >= layer);
         let borders_in_layer = |g: usize| {
             (0..8)
