@@ -291,7 +291,7 @@ fn smartdfs_meets_theorem_2_9_on_thousands_of_random_simple_polygons() {
     assert_eq!(sweep_theorem_2_9(0..300), 4500);
 }
 
-/// The long sweep (45 000 polygons, about a minute in release):
+/// The long sweep (45 000 polygons, about 15 s in release on a busy two-core machine):
 /// `cargo test --release --test simple -- --ignored`.
 #[test]
 #[ignore = "long: run with --ignored"]
