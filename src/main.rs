@@ -48,10 +48,15 @@ enum Command {
         #[arg(long = "param", value_name = "KEY=VALUE")]
         params: Vec<String>,
     },
-    /// Fetch a picture of a game from a server and write it as SVG, or as PNG with `--png`.
+    /// Fetch a picture of a game (or with `--tournament`, the plot of a tournament) from a
+    /// server and write it as SVG, or as PNG with `--png`.
+    #[command(group(clap::ArgGroup::new("picture").required(true).args(["game_id", "tournament"])))]
     Render {
         /// The game's id.
-        game_id: String,
+        game_id: Option<String>,
+        /// A tournament's id: write its plot of the worst ratio against the cells' size.
+        #[arg(long, value_name = "ID")]
+        tournament: Option<String>,
         /// The server's base URL.
         #[arg(long, default_value = "http://127.0.0.1:8080")]
         server: String,
@@ -128,11 +133,19 @@ async fn run_async(command: Command) -> ExitCode {
         Command::Smoke(args) => lowerbound::client::smoke::run(&args).await,
         Command::Render {
             game_id,
+            tournament,
             server,
             out,
             png,
             scale,
-        } => render(&game_id, &server, &out, png, scale).await,
+        } => {
+            let picture = match (game_id, tournament) {
+                (_, Some(t)) => Picture::Tournament(t),
+                (Some(g), None) => Picture::Game(g),
+                (None, None) => unreachable!("clap requires one of the two"),
+            };
+            render(&picture, &server, &out, png, scale).await
+        }
         Command::Tournament { command } => lowerbound::client::tournament::run(&command).await,
         Command::Openapi { .. } | Command::Certify { .. } => {
             unreachable!("handled without a runtime")
@@ -140,9 +153,45 @@ async fn run_async(command: Command) -> ExitCode {
     }
 }
 
-async fn render(id: &str, server: &str, out: &std::path::Path, png: bool, scale: f32) -> ExitCode {
-    let client = lowerbound_client::Client::new(server);
-    let svg = match client.picture_svg(id).await {
+/// What `lowerbound render` draws.
+enum Picture {
+    /// A game, by id.
+    Game(String),
+    /// A tournament's plot, by id.
+    Tournament(String),
+}
+
+/// `GET /v1/tournaments/{id}/plot.svg`, or the server's problem as one line.
+async fn tournament_plot(server: &str, id: &str) -> Result<String, String> {
+    let url = format!("{}/v1/tournaments/{id}/plot.svg", server.trim_end_matches('/'));
+    let res = reqwest::get(&url).await.map_err(|e| format!("HTTP: {e}"))?;
+    let status = res.status().as_u16();
+    let text = res.text().await.map_err(|e| format!("HTTP: {e}"))?;
+    if status >= 300 {
+        let problem: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+        return Err(match (problem["code"].as_str(), problem["detail"].as_str()) {
+            (Some(code), Some(detail)) => format!("{status} {code}: {detail}"),
+            _ => format!("status {status}: {text}"),
+        });
+    }
+    Ok(text)
+}
+
+async fn render(
+    picture: &Picture,
+    server: &str,
+    out: &std::path::Path,
+    png: bool,
+    scale: f32,
+) -> ExitCode {
+    let fetched = match picture {
+        Picture::Game(id) => lowerbound_client::Client::new(server)
+            .picture_svg(id)
+            .await
+            .map_err(|e| e.to_string()),
+        Picture::Tournament(id) => tournament_plot(server, id).await,
+    };
+    let svg = match fetched {
         Ok(svg) => svg,
         Err(e) => {
             eprintln!("lowerbound render: {e}");

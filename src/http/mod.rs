@@ -3,8 +3,10 @@
 mod adversaries;
 mod games;
 pub mod json;
+mod pictures;
 pub mod problem;
 mod tournaments;
+mod web;
 mod ws;
 
 use crate::live::LiveGames;
@@ -74,6 +76,7 @@ fn api() -> OpenApiRouter<AppState> {
         .merge(adversaries::router())
         .merge(games::router())
         .merge(tournaments::router())
+        .merge(pictures::router())
 }
 
 /// The OpenAPI document of the API, as generated from the handlers.
@@ -96,6 +99,7 @@ pub fn router(state: AppState) -> Router {
             }),
         )
         .merge(Scalar::with_url("/v1/docs", spec))
+        .merge(web::router())
         .fallback(|uri: Uri| async move { ApiError::RouteNotFound(uri.path().to_string()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))

@@ -7,6 +7,8 @@
 //!   with the robot's path (its order shown by a colour ramp, arrowheads and step numbers),
 //!   the witness tour and the adversary's decisions; a line game as excursions over time; a
 //!   rays game as a fan of excursions.
+//! * [`tournament_plot_svg`] draws a tournament: each entrant's worst certified ratio against
+//!   the cells' size parameter, with the adversary's bound as a reference line.
 //! * [`svg_to_png`] rasterises a picture (text needs a system font such as DejaVu Sans).
 //!
 //! Large grid maps stay small: every row is drawn as runs of cells of one status, all runs of
@@ -15,6 +17,7 @@
 
 mod grid;
 mod line;
+mod plot;
 
 use crate::game::engine::Game;
 use crate::game::grid::GridResult;
@@ -23,6 +26,7 @@ use std::fmt::Write;
 
 pub use grid::grid_svg;
 pub use line::{line_svg, rays_svg};
+pub use plot::{PlotCell, PlotEntrant, tournament_plot_svg};
 
 /// The font stack of every text in a picture (DejaVu Sans is what the PNG renderer finds on
 /// most Linux machines).

@@ -176,3 +176,57 @@ fn a_hundred_thousand_cells_stay_small() {
     assert!(count * 500 < cells, "{count} elements for {cells} cells");
     assert!(svg.len() < 1_500_000, "{} bytes", svg.len());
 }
+
+/// A fixed leaderboard: two entrants over three corridor sizes and two simple-polygon sizes,
+/// one cell not played yet.
+#[test]
+fn a_tournament_plot_from_a_fixed_leaderboard() {
+    use super::{PlotCell, PlotEntrant, tournament_plot_svg};
+    use crate::game::ratio::Ratio;
+    let cell = |adversary: &str, params: Value, bound: Option<&str>| PlotCell {
+        adversary: adversary.into(),
+        params,
+        bound: bound.map(str::to_string),
+    };
+    let cells = [
+        cell("grid/corridor-2@1", json!({"q": 2}), Some("4/3")),
+        cell("grid/corridor-2@1", json!({"q": 8}), Some("16/9")),
+        cell("grid/corridor-2@1", json!({"q": 32}), Some("64/33")),
+        cell("grid/simple-7-6@1", json!({"blocks": 1}), Some("9/8")),
+        cell("grid/simple-7-6@1", json!({"blocks": 4}), None),
+    ];
+    let r = |n: u64, d: u64| Some(Ratio::of_counts(n, d));
+    let entrants = [
+        PlotEntrant {
+            entrant: "dfs@1".into(),
+            worst: vec![r(3, 2), r(15, 8), r(63, 32), r(5, 4), None],
+        },
+        PlotEntrant {
+            entrant: "greedy@2".into(),
+            worst: vec![r(4, 3), r(2, 1), r(9, 4), r(9, 8), None],
+        },
+    ];
+    let svg = tournament_plot_svg("tournament sizes", &cells, &entrants);
+    assert_eq!(svg, tournament_plot_svg("tournament sizes", &cells, &entrants));
+    if let Some(dir) = std::env::var_os("LOWERBOUND_PICTURES") {
+        let dir = std::path::PathBuf::from(dir);
+        std::fs::write(dir.join("tournament-plot.svg"), &svg).unwrap();
+        std::fs::write(
+            dir.join("tournament-plot.png"),
+            svg_to_png(&svg, 1.0).unwrap(),
+        )
+        .unwrap();
+    }
+    // Two panels; each entrant is one polyline in the corridor panel (three sizes) and in the
+    // simple panel (only blocks=1 played: a point, no line).
+    assert_eq!(svg.matches(r#"class="entrant""#).count(), 2);
+    assert_eq!(svg.matches("<circle").count(), 2 * 3 + 2);
+    assert_eq!(svg.matches(r#"class="bound""#).count(), 2);
+    assert_eq!(svg.matches(r#"class="limit""#).count(), 2);
+    // The 7/6 of the thesis is drawn, labelled as claimed, only where it is claimed.
+    assert_eq!(svg.matches(r#"class="claimed""#).count(), 1);
+    assert!(svg.contains("claimed 7/6 (not certified)"));
+    assert!(svg.contains("certified limit 9/8") && svg.contains("certified limit 2"));
+    assert!(svg.contains("dfs@1 {&quot;q&quot;:32}: 63/32"));
+    insta::assert_snapshot!(svg);
+}

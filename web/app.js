@@ -1,0 +1,757 @@
+// The lowerbound page: plays, replays and ranks games through the public API only
+// (spec/protocol.md). No framework and no build step; every picture is SVG built here.
+"use strict";
+
+const $ = (sel) => document.querySelector(sel);
+const SVG_NS = "http://www.w3.org/2000/svg";
+const STEP = { N: [0, 1], E: [1, 0], S: [0, -1], W: [-1, 0] };
+const KEYS = {
+  ArrowUp: "N", ArrowRight: "E", ArrowDown: "S", ArrowLeft: "W",
+  w: "N", d: "E", s: "S", a: "W",
+};
+
+// ---------- small helpers ----------
+
+function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === "class") node.className = v;
+    else if (k.startsWith("on")) node.addEventListener(k.slice(2), v);
+    else node.setAttribute(k, v);
+  }
+  for (const c of children) node.append(c instanceof Node ? c : String(c));
+  return node;
+}
+
+function svgEl(tag, attrs = {}) {
+  const node = document.createElementNS(SVG_NS, tag);
+  for (const [k, v] of Object.entries(attrs)) node.setAttribute(k, v);
+  return node;
+}
+
+/** An API call: the JSON body, or an Error carrying the problem+json the server sent. */
+async function api(path, options = {}) {
+  const res = await fetch(path, options);
+  const text = await res.text();
+  let body = text;
+  try { body = JSON.parse(text); } catch (_) { /* NDJSON or SVG */ }
+  if (!res.ok) {
+    const err = new Error(body && body.detail ? `${body.title}: ${body.detail}` : `HTTP ${res.status}`);
+    err.problem = body;
+    throw err;
+  }
+  return body;
+}
+
+/** An exact ratio as the protocol writes it: {num, den, value}. */
+function ratioText(r) {
+  if (!r) return "–";
+  return r.den === 1 || r.den === "1" ? `${r.num}` : `${r.num}/${r.den}`;
+}
+
+function ratioLong(r) {
+  if (!r) return "–";
+  return `${ratioText(r)} ≈ ${Number(r.value).toFixed(6)}`;
+}
+
+/** An exact rational string ("7/3", "-4", "0.25") as a float, for drawing only. */
+function toFloat(s) {
+  const t = String(s);
+  if (t.includes("/")) {
+    const [a, b] = t.split("/");
+    return Number(a) / Number(b);
+  }
+  return Number(t);
+}
+
+function showError(node, message) {
+  node.textContent = message;
+  node.hidden = !message;
+}
+
+function fact(dl, label, value, opts = {}) {
+  const dd = el("dd", opts.id ? { id: opts.id } : {});
+  if (opts.class) dd.className = opts.class;
+  if (value instanceof Node) dd.append(value); else dd.textContent = value;
+  dl.append(el("dt", {}, label), dd);
+  if (opts.source) dl.append(el("dt", {}, ""), el("dd", { class: "src" }, opts.source));
+}
+
+// ---------- tabs ----------
+
+for (const tab of document.querySelectorAll("button.tab")) {
+  tab.addEventListener("click", () => selectTab(tab.dataset.tab));
+}
+
+function selectTab(name) {
+  for (const t of document.querySelectorAll("button.tab")) t.classList.toggle("active", t.dataset.tab === name);
+  for (const v of document.querySelectorAll(".view")) v.classList.toggle("active", v.id === name);
+  if (name === "tournaments") loadTournaments();
+}
+
+// ---------- drawing a grid game ----------
+
+/** The ramp of the robot's path, first step to last. */
+function ramp(t) {
+  const stops = [[13, 71, 161], [123, 31, 162], [211, 47, 47], [239, 108, 0]];
+  const x = Math.min(Math.max(t, 0), 1) * (stops.length - 1);
+  const i = Math.min(Math.floor(x), stops.length - 2);
+  const f = x - i;
+  const c = stops[i].map((a, k) => Math.round(a + (stops[i + 1][k] - a) * f));
+  return `rgb(${c[0]},${c[1]},${c[2]})`;
+}
+
+/**
+ * Draws a grid: `cells` maps "x,y" to true (free) or false (blocked); `visited` is a set of
+ * "x,y"; `path` the robot's cells in order; `witness` an optional closed walk (move letters).
+ */
+function drawGrid(target, { cells, visited, path, witness }) {
+  const keys = [...cells.keys()];
+  const xy = keys.map((k) => k.split(",").map(Number));
+  const xs = xy.map((p) => p[0]);
+  const ys = xy.map((p) => p[1]);
+  const minX = Math.min(...xs) - 1, maxX = Math.max(...xs) + 1;
+  const minY = Math.min(...ys) - 1, maxY = Math.max(...ys) + 1;
+  const cols = maxX - minX + 1, rows = maxY - minY + 1;
+  const size = Math.max(6, Math.min(34, Math.floor(640 / Math.max(cols, rows))));
+  const pad = 10;
+  const W = cols * size + 2 * pad, H = rows * size + 2 * pad;
+  const px = (x) => pad + (x - minX) * size;
+  const py = (y) => pad + (maxY - y) * size;
+  const svg = svgEl("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}`, class: "grid" });
+  svg.append(svgEl("rect", { width: W, height: H, fill: "#e4e7ec" }));
+  // Unknown cells stay the background; every known cell is one square.
+  for (const [k, free] of cells) {
+    const [x, y] = k.split(",").map(Number);
+    const fill = !free ? "#37474f" : visited.has(k) ? "#cfe3fa" : "#ffffff";
+    svg.append(svgEl("rect", {
+      x: px(x) + 0.5, y: py(y) + 0.5, width: size - 1, height: size - 1, rx: size > 14 ? 2 : 0, fill,
+    }));
+  }
+  // The start.
+  svg.append(svgEl("rect", {
+    x: px(0) + 2, y: py(0) + 2, width: size - 4, height: size - 4, fill: "none",
+    stroke: "#2e7d32", "stroke-width": 2.5, rx: 3,
+  }));
+  if (size >= 14) {
+    const s = svgEl("text", {
+      x: px(0) + size / 2, y: py(0) + size / 2 + size * 0.16, "text-anchor": "middle",
+      "font-size": size * 0.42, "font-weight": "bold", fill: "#2e7d32",
+    });
+    s.textContent = "S";
+    svg.append(s);
+  }
+  const centre = ([x, y]) => [px(x) + size / 2, py(y) + size / 2];
+  if (witness) {
+    let pos = [0, 0];
+    const pts = [centre(pos)];
+    for (const m of witness) {
+      pos = [pos[0] + STEP[m][0], pos[1] + STEP[m][1]];
+      pts.push(centre(pos));
+    }
+    svg.append(svgEl("polyline", {
+      points: pts.map((p) => p.join(",")).join(" "), fill: "none", stroke: "#2e7d32",
+      "stroke-width": Math.max(1.5, size / 9), "stroke-dasharray": `${size / 4} ${size / 5}`,
+      "stroke-linejoin": "round", opacity: 0.85, class: "witness",
+    }));
+  }
+  // The path, one segment per step, coloured from first to last.
+  const n = path.length - 1;
+  for (let i = 0; i < n; i++) {
+    const [x1, y1] = centre(path[i]);
+    const [x2, y2] = centre(path[i + 1]);
+    svg.append(svgEl("line", {
+      x1, y1, x2, y2, stroke: ramp(n <= 1 ? 1 : i / (n - 1)),
+      "stroke-width": Math.max(2, size / 6), "stroke-linecap": "round", opacity: 0.9,
+    }));
+  }
+  const robot = centre(path[path.length - 1]);
+  svg.append(svgEl("circle", {
+    cx: robot[0], cy: robot[1], r: Math.max(3, size * 0.3), fill: "#ef6c00",
+    stroke: "#fff", "stroke-width": 2, class: "robot",
+  }));
+  target.replaceChildren(svg);
+}
+
+/** The cells of a final polygon (`rows` from the top, `origin` the first cell of the last row). */
+function polygonCells(polygon) {
+  const cells = new Map();
+  const rows = polygon.rows;
+  rows.forEach((row, r) => {
+    const y = polygon.origin[1] + (rows.length - 1 - r);
+    [...row].forEach((ch, c) => {
+      cells.set(`${polygon.origin[0] + c},${y}`, ch !== "#");
+    });
+  });
+  return cells;
+}
+
+// ---------- drawing a line or rays game ----------
+
+/** Position on a symmetric logarithmic scale: 0 in the middle, ±1 one unit out. */
+function symlog(x) {
+  return Math.sign(x) * Math.log2(1 + Math.abs(x));
+}
+
+/**
+ * Draws a line game: the nominal turn points (what was commanded) as excursions, one row per
+ * command, and once ended the executed path and the target from the certificate.
+ */
+function drawLine(target, { points, result, horizon }) {
+  const certificate = result && result.certificate;
+  const executed = certificate && certificate.path ? certificate.path.map(toFloat) : null;
+  const shown = executed || points;
+  const reach = Math.max(4, ...shown.map((p) => Math.abs(p)), horizon ? Math.min(horizon, 4) : 0);
+  const span = symlog(reach) * 1.08;
+  const W = 680, rowH = 22, top = 44, left = 30, right = 30;
+  const rows = Math.max(points.length, (executed ? executed.length - 1 : 0), 1);
+  const H = top + rows * rowH + 50;
+  const X = (v) => left + ((symlog(v) + span) / (2 * span)) * (W - left - right);
+  const svg = svgEl("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}`, class: "line" });
+  svg.append(svgEl("rect", { width: W, height: H, fill: "#ffffff" }));
+  // Axis ticks at powers of two each side.
+  for (let e = 0; 2 ** e <= reach * 1.01; e += e < 4 ? 1 : 2) {
+    for (const s of [-1, 1]) {
+      const x = X(s * 2 ** e);
+      svg.append(svgEl("line", { x1: x, y1: top - 8, x2: x, y2: H - 30, stroke: "#eef0f3" }));
+      const t = svgEl("text", { x, y: top - 14, "text-anchor": "middle", "font-size": 10, fill: "#5b6475" });
+      t.textContent = `${s < 0 ? "−" : ""}${2 ** e}`;
+      svg.append(t);
+    }
+  }
+  svg.append(svgEl("line", { x1: X(0), y1: top - 10, x2: X(0), y2: H - 30, stroke: "#2e7d32", "stroke-width": 2 }));
+  const zero = svgEl("text", { x: X(0), y: top - 26, "text-anchor": "middle", "font-size": 11, "font-weight": "bold", fill: "#2e7d32" });
+  zero.textContent = "start 0";
+  svg.append(zero);
+  // The excursions: from each turn point to the next, one row down per command.
+  const turns = [0, ...shown.slice(executed ? 1 : 0)];
+  for (let i = 1; i < turns.length; i++) {
+    const y = top + (i - 0.5) * rowH;
+    const colour = ramp(turns.length <= 2 ? 1 : (i - 1) / (turns.length - 2));
+    if (i > 1) {
+      svg.append(svgEl("line", { x1: X(turns[i - 1]), y1: y - rowH, x2: X(turns[i - 1]), y2: y, stroke: colour, "stroke-width": 1.5, opacity: 0.6 }));
+    }
+    svg.append(svgEl("line", { x1: X(turns[i - 1]), y1: y, x2: X(turns[i]), y2: y, stroke: colour, "stroke-width": 3, "stroke-linecap": "round" }));
+    svg.append(svgEl("circle", { cx: X(turns[i]), cy: y, r: 3.5, fill: colour }));
+    const label = svgEl("text", {
+      x: X(turns[i]) + (turns[i] >= turns[i - 1] ? 7 : -7), y: y + 4, "font-size": 10.5,
+      "text-anchor": turns[i] >= turns[i - 1] ? "start" : "end", fill: "#1d2330",
+    });
+    label.textContent = Number.isInteger(turns[i]) ? turns[i] : turns[i].toFixed(3);
+    svg.append(label);
+  }
+  if (certificate && certificate.target) {
+    const t = certificate.target;
+    const d = toFloat(t.distance) * (t.side === "-" ? -1 : 1);
+    const x = X(d);
+    svg.append(svgEl("line", { x1: x, y1: top - 6, x2: x, y2: H - 30, stroke: "#c62828", "stroke-width": 2, "stroke-dasharray": "5 3" }));
+    const label = svgEl("text", { x, y: H - 14, "text-anchor": "middle", "font-size": 12, "font-weight": "bold", fill: "#c62828" });
+    label.textContent = `door at ${t.side === "-" ? "−" : "+"}${t.distance}${t.kind === "limit" ? "⁺" : ""}`;
+    svg.append(label);
+  }
+  target.replaceChildren(svg);
+}
+
+// ---------- result panels ----------
+
+function gridResultFacts(dl, r) {
+  fact(dl, "status", r.status, { id: "result-status" });
+  fact(dl, "ratio", ratioText(r.ratio), { id: "result-ratio", class: "big" });
+  fact(dl, "≈", Number(r.ratio.value).toFixed(6));
+  fact(dl, "steps", r.steps, { id: "result-steps" });
+  fact(dl, "OPT (witness)", r.opt.length, { id: "result-opt" });
+  fact(dl, "OPT lower bound", r.opt.lower_bound);
+  fact(dl, "exact", r.opt.exact ? "yes: OPT is known" : "no: ratio is a lower bound", {
+    id: "result-exact", class: r.opt.exact ? "exact-yes" : "exact-no",
+  });
+  fact(dl, "bound", r.bound.value, { id: "result-bound", source: r.bound.source });
+  if (r.bound.claimed) fact(dl, "claimed", `${r.bound.claimed.value} (not certified)`, { source: r.bound.claimed.source });
+  fact(dl, "polygon", `${r.polygon.cells} cells, ${r.polygon.edges} edges, ${r.polygon.holes} holes`);
+  fact(dl, "search ratio", ratioLong(r.search_ratio));
+  if (r.decisions && r.decisions.length) {
+    const ol = el("ol", { class: "decisions" });
+    for (const d of r.decisions) ol.append(el("li", {}, `step ${d.step}: ${d.detail || d.code}`));
+    fact(dl, "decisions", ol);
+  }
+}
+
+function lineResultFacts(dl, r) {
+  fact(dl, "status", r.status, { id: "result-status" });
+  fact(dl, "ratio", ratioText(r.ratio), { id: "result-ratio", class: "big" });
+  if (r.ratio) fact(dl, "≈", Number(r.ratio.value).toFixed(6));
+  fact(dl, "commands", r.commands, { id: "result-steps" });
+  const t = r.certificate && r.certificate.target;
+  if (t) fact(dl, "door", `${t.side || `ray ${t.ray}`} at ${t.distance} (${t.kind})`, { id: "result-target" });
+  fact(dl, "bound W(D)", r.bound.finite, { id: "result-bound", source: r.bound.source });
+  fact(dl, "limit", r.bound.limit);
+  fact(dl, "score r/W(D)", r.score ? ratioLong(r.score) : "–");
+  fact(dl, "exact", t ? (t.kind === "exact" ? "yes: the door is at distance 1" : "yes: the limit a⁺, exactly") : "–", {
+    id: "result-exact", class: "exact-yes",
+  });
+  fact(dl, "rule", `${r.rule}${r.forced ? ", forced" : ""}`);
+  const ops = (r.certificate && r.certificate.opportunities) || [];
+  if (ops.length) {
+    const table = el("table", {}, el("tr", {}, el("th", {}, "cmd"), el("th", {}, "side"), el("th", {}, "a"), el("th", {}, "r"), el("th", {}, "")));
+    for (const o of ops) {
+      table.append(el("tr", {}, el("td", {}, o.command), el("td", {}, o.side ?? o.ray), el("td", {}, o.a),
+        el("td", { class: "num" }, Number(toFloat(o.r)).toFixed(4)), el("td", {}, o.decision)));
+    }
+    fact(dl, "adversary", table);
+  }
+}
+
+// ---------- play ----------
+
+let adversaries = [];
+const play = {
+  game: null, socket: null, seq: 0, family: null, inFlight: false, pending: [],
+  cells: new Map(), visited: new Set(), path: [[0, 0]], steps: 0, points: [], result: null,
+};
+
+async function loadAdversaries() {
+  try {
+    adversaries = (await api("/v1/adversaries")).adversaries;
+  } catch (e) {
+    showError($("#setup-error"), `Cannot list the adversaries: ${e.message}`);
+    return;
+  }
+  const select = $("#adversary");
+  select.replaceChildren(...adversaries.map((a) => el("option", { value: a.id }, `${a.id} · ${a.title}`)));
+  select.addEventListener("change", showAdversary);
+  showAdversary();
+}
+
+function showAdversary() {
+  const a = adversaries.find((x) => x.id === $("#adversary").value);
+  if (!a) return;
+  $("#adversary-summary").textContent = a.summary;
+  $("#adversary-bound").textContent = `Forces ${a.bound.value}${a.bound.claimed ? ` (claimed ${a.bound.claimed.value})` : ""}: ${a.bound.source}`;
+  const form = $("#params");
+  form.replaceChildren();
+  const props = (a.params && a.params.properties) || {};
+  for (const [name, schema] of Object.entries(props)) {
+    const id = `param-${name}`;
+    const def = a.defaults ? a.defaults[name] : undefined;
+    let input;
+    if (schema.enum) {
+      input = el("select", { id, name }, ...schema.enum.map((v) => el("option", { value: v }, v)));
+      if (def !== undefined) input.value = def;
+    } else {
+      input = el("input", { id, name, type: "text", spellcheck: "false" });
+      if (def !== undefined) input.value = typeof def === "string" ? def : JSON.stringify(def);
+    }
+    form.append(el("label", { for: id }, name), input);
+    if (schema.description) form.append(el("p", { class: "param-hint" }, schema.description));
+  }
+}
+
+/** The parameters typed into the form: numbers and JSON where the schema allows, empty omitted. */
+function readParams(a) {
+  const params = {};
+  const props = (a.params && a.params.properties) || {};
+  for (const [name, schema] of Object.entries(props)) {
+    const raw = $(`#param-${name}`).value.trim();
+    if (raw === "") continue;
+    const types = [].concat(schema.type || []);
+    if (types.length === 1 && types[0] === "string") { params[name] = raw; continue; }
+    try {
+      const v = JSON.parse(raw);
+      params[name] = typeof v === "number" && types.includes("string") && !types.includes("integer") && !types.includes("number") ? raw : v;
+    } catch (_) {
+      params[name] = raw;
+    }
+  }
+  return params;
+}
+
+async function startGame() {
+  showError($("#setup-error"), "");
+  showError($("#play-error"), "");
+  const a = adversaries.find((x) => x.id === $("#adversary").value);
+  if (!a) return;
+  let created;
+  try {
+    created = await api("/v1/games", {
+      method: "POST", headers: { "content-type": "application/json" },
+      body: JSON.stringify({ adversary: a.id, params: readParams(a), player: "browser" }),
+    });
+  } catch (e) {
+    showError($("#setup-error"), e.message);
+    return;
+  }
+  if (play.socket) play.socket.close();
+  Object.assign(play, {
+    game: created, seq: 0, family: a.family, inFlight: false, pending: [], cells: new Map(),
+    visited: new Set(["0,0"]), path: [[0, 0]], steps: 0, points: [], result: null,
+  });
+  $("#game-title").textContent = `${created.adversary} ${JSON.stringify(created.params)}`;
+  $("#game-id").textContent = created.id;
+  $("#result").hidden = true;
+  $("#controls-grid").hidden = a.family !== "grid";
+  $("#controls-line").hidden = a.family === "grid";
+  $("#steps-label").textContent = a.family === "grid" ? "steps" : "commands";
+  $("#line-hint").textContent = a.family === "rays"
+    ? "Type excursions as ray:depth (e.g. 0:1 1:2 2:4) and press Enter. The origin is recognised; nothing else is seen until the target is found."
+    : "Type where to turn (exact numbers such as 3/2), several at once if you like, and press Enter. The searcher is blind: you learn nothing until the door is found.";
+  applyObservation(created.observation, "");
+  setStatus(created.status);
+  play.socket = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/v1/games/${created.id}/ws?token=${encodeURIComponent(created.token)}`);
+  play.socket.addEventListener("message", (ev) => onFrame(JSON.parse(ev.data)));
+  play.socket.addEventListener("open", () => flush());
+  play.socket.addEventListener("close", () => { if (play.game && play.game.status === "running") showError($("#play-error"), "The connection closed; start a new game or replay this one."); });
+  redraw();
+  refreshServerPicture();
+  if (a.family === "grid") $("#board").focus(); else $("#turn").focus();
+}
+
+function setStatus(status) {
+  play.game.status = status;
+  const pill = $("#game-status");
+  pill.textContent = status;
+  pill.className = `pill ${status}`;
+  document.body.dataset.gameStatus = status;
+}
+
+/** Folds an observation into what the page knows; `moves` are the letters it answers. */
+function applyObservation(obs, moves) {
+  if (play.family === "grid") {
+    for (const m of moves) {
+      const last = play.path[play.path.length - 1];
+      const next = [last[0] + STEP[m][0], last[1] + STEP[m][1]];
+      play.path.push(next);
+      play.visited.add(next.join(","));
+    }
+    for (const r of obs.revealed || []) play.cells.set(r.cell.join(","), r.free);
+    play.steps = obs.steps;
+  } else {
+    play.steps = obs.commands;
+  }
+  $("#steps").textContent = play.steps;
+}
+
+function redraw() {
+  if (play.family === "grid") {
+    const final = play.result && play.result.polygon;
+    const cells = final ? polygonCells(final) : play.cells;
+    drawGrid($("#board"), {
+      cells, visited: play.visited, path: play.path, witness: play.result ? play.result.opt.witness : null,
+    });
+  } else if (play.family === "line") {
+    drawLine($("#board"), { points: play.points.map((p) => p.at), result: play.result, horizon: toFloat(play.game.params.horizon) });
+  } else {
+    drawRays($("#board"), play.points, play.result, play.game.params.rays);
+  }
+}
+
+function refreshServerPicture() {
+  const box = $("#server-picture-box");
+  box.hidden = false;
+  $("#server-picture").src = `/v1/games/${play.game.id}/picture.svg?seq=${play.seq}`;
+}
+
+/** Sends the queued moves as one request once the previous one is answered. */
+function flush() {
+  if (play.inFlight || !play.pending.length || !play.socket || play.socket.readyState !== WebSocket.OPEN) return;
+  if (play.game.status !== "running") { play.pending = []; return; }
+  // Grid letters go as one batch; line and ray commands one per request, because the game
+  // may end at any command and the ones after it would be refused.
+  const batch = play.family === "grid" ? play.pending : play.pending.slice(0, 1);
+  play.pending = play.pending.slice(batch.length);
+  const moves = play.family === "grid" ? batch.join("") : batch.map((p) => p.command);
+  play.inFlight = { batch, moves };
+  play.socket.send(JSON.stringify({ type: "move", seq: play.seq, moves }));
+}
+
+function onFrame(frame) {
+  const sent = play.inFlight;
+  play.inFlight = false;
+  if (frame.type === "observation") {
+    play.seq = frame.seq;
+    acceptApplied(sent, frame.applied, frame.observation);
+    setStatus(frame.status);
+    if (frame.result) showResult(frame.result);
+  } else if (frame.type === "error") {
+    const p = frame.problem;
+    if (p.code === "illegal_move") {
+      play.seq = p.seq;
+      acceptApplied(sent, p.applied, p.observation);
+      showError($("#play-error"), `${p.detail} (${p.reason})`);
+    } else if (p.code === "seq_mismatch") {
+      play.seq = p.expected_seq;
+      showError($("#play-error"), p.detail);
+    } else {
+      showError($("#play-error"), `${p.title}: ${p.detail}`);
+    }
+    play.pending = [];
+  }
+  redraw();
+  refreshServerPicture();
+  flush();
+}
+
+function acceptApplied(sent, applied, observation) {
+  if (!sent) return;
+  if (play.family === "grid") {
+    applyObservation(observation, sent.moves.slice(0, applied));
+  } else {
+    play.points.push(...sent.batch.slice(0, applied));
+    applyObservation(observation, "");
+  }
+}
+
+async function showResult(result) {
+  play.result = result;
+  const dl = $("#result-facts");
+  dl.replaceChildren();
+  if (play.family === "grid") gridResultFacts(dl, result); else lineResultFacts(dl, result);
+  $("#result").hidden = false;
+  document.body.dataset.resultRatio = ratioText(result.ratio);
+}
+
+document.addEventListener("keydown", (ev) => {
+  if (!play.game || play.family !== "grid" || play.game.status !== "running") return;
+  if (ev.target instanceof HTMLInputElement || ev.target instanceof HTMLSelectElement) return;
+  const m = KEYS[ev.key];
+  if (!m) return;
+  ev.preventDefault();
+  const last = play.path[play.path.length - 1];
+  const queued = play.pending.reduce((p, q) => [p[0] + STEP[q][0], p[1] + STEP[q][1]], last);
+  const next = `${queued[0] + STEP[m][0]},${queued[1] + STEP[m][1]}`;
+  if (play.cells.get(next) === false) {
+    showError($("#play-error"), "That cell is blocked.");
+    return;
+  }
+  showError($("#play-error"), "");
+  play.pending.push(m);
+  flush();
+});
+
+/** The nominal position after the commands so far (where the searcher believes it is). */
+function nominal() {
+  return play.points.length ? play.points[play.points.length - 1].at : 0;
+}
+
+$("#controls-line").addEventListener("submit", (ev) => {
+  ev.preventDefault();
+  if (!play.game || play.game.status !== "running") return;
+  const input = $("#turn");
+  const tokens = input.value.split(/[\s,;]+/).filter(Boolean);
+  showError($("#play-error"), "");
+  let at = play.pending.length ? play.pending[play.pending.length - 1].at : nominal();
+  for (const t of tokens) {
+    if (play.family === "rays") {
+      const [ray, depth] = t.split(":");
+      if (depth === undefined) { showError($("#play-error"), `"${t}" is not ray:depth`); return; }
+      play.pending.push({ command: { ray: Number(ray), depth }, ray: Number(ray), depth: toFloat(depth) });
+      continue;
+    }
+    const x = toFloat(t);
+    if (!Number.isFinite(x)) { showError($("#play-error"), `"${t}" is not a number (try 4, -8 or 3/2)`); return; }
+    // Error-free games take the turn point itself; with execution errors the blind searcher
+    // can only command lengths, so the turn becomes a move from where it believes it is.
+    const exact = (play.game.params.model || "none") === "none";
+    const length = Math.abs(x - at);
+    if (!exact && length === 0) continue;
+    const command = exact ? { goto: t } : { dir: x > at ? "+" : "-", length: String(length) };
+    play.pending.push({ command, at: x });
+    at = x;
+  }
+  input.value = "";
+  flush();
+});
+
+/** Draws a rays game: one spoke per ray, the excursions along it. */
+function drawRays(target, points, result, m) {
+  const W = 520, H = 520, c = W / 2, R = 220;
+  const svg = svgEl("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}` });
+  svg.append(svgEl("rect", { width: W, height: H, fill: "#fff" }));
+  const reach = Math.max(4, ...points.map((p) => p.depth));
+  const r = (d) => (Math.log2(1 + d) / Math.log2(1 + reach)) * R;
+  for (let j = 0; j < m; j++) {
+    const a = (2 * Math.PI * j) / m - Math.PI / 2;
+    svg.append(svgEl("line", { x1: c, y1: c, x2: c + R * Math.cos(a), y2: c + R * Math.sin(a), stroke: "#dde1e8", "stroke-width": 2 }));
+    const t = svgEl("text", { x: c + (R + 16) * Math.cos(a), y: c + (R + 16) * Math.sin(a) + 4, "text-anchor": "middle", "font-size": 12 });
+    t.textContent = `ray ${j}`;
+    svg.append(t);
+  }
+  points.forEach((p, i) => {
+    const a = (2 * Math.PI * p.ray) / m - Math.PI / 2 + (i % 5 - 2) * 0.01;
+    svg.append(svgEl("line", { x1: c, y1: c, x2: c + r(p.depth) * Math.cos(a), y2: c + r(p.depth) * Math.sin(a), stroke: ramp(points.length < 2 ? 1 : i / (points.length - 1)), "stroke-width": 3, "stroke-linecap": "round" }));
+  });
+  const t = result && result.certificate && result.certificate.target;
+  if (t) {
+    const a = (2 * Math.PI * t.ray) / m - Math.PI / 2;
+    svg.append(svgEl("circle", { cx: c + r(toFloat(t.distance)) * Math.cos(a), cy: c + r(toFloat(t.distance)) * Math.sin(a), r: 7, fill: "#c62828" }));
+  }
+  svg.append(svgEl("circle", { cx: c, cy: c, r: 5, fill: "#2e7d32" }));
+  target.replaceChildren(svg);
+}
+
+$("#start").addEventListener("click", startGame);
+
+// ---------- replay ----------
+
+const replay = { header: null, family: null, steps: [], result: null, cells: null, at: 0, timer: null };
+
+$("#replay-form").addEventListener("submit", async (ev) => {
+  ev.preventDefault();
+  await loadReplay($("#replay-id").value.trim());
+});
+
+async function loadReplay(id) {
+  showError($("#replay-error"), "");
+  clearInterval(replay.timer);
+  let text;
+  try {
+    const res = await fetch(`/v1/games/${encodeURIComponent(id)}/replay`);
+    text = await res.text();
+    if (!res.ok) {
+      const p = JSON.parse(text);
+      throw new Error(`${p.title}: ${p.detail}`);
+    }
+  } catch (e) {
+    showError($("#replay-error"), e.message);
+    return;
+  }
+  const lines = text.split("\n").filter(Boolean).map((l) => JSON.parse(l));
+  const header = lines[0];
+  const moves = lines.filter((l) => "seq" in l);
+  const last = lines[lines.length - 1];
+  const info = adversaries.find((a) => a.id === header.adversary);
+  replay.header = header;
+  replay.family = info ? info.family : header.adversary.split("/")[0];
+  replay.result = last && last.result ? last.result : null;
+  replay.steps = [];
+  for (const m of moves) {
+    if (replay.family === "grid") replay.steps.push(...String(m.moves).slice(0, m.applied));
+    else replay.steps.push(...m.moves.slice(0, m.applied));
+  }
+  if (replay.family === "grid") {
+    if (replay.result) {
+      replay.cells = polygonCells(replay.result.polygon);
+    } else {
+      const snap = await api(`/v1/games/${encodeURIComponent(id)}`);
+      replay.cells = new Map(snap.known.map((r) => [r.cell.join(","), r.free]));
+    }
+  }
+  $("#replay-meta").replaceChildren(
+    el("p", {}, el("strong", {}, header.adversary), ` ${JSON.stringify(header.params)}`),
+    el("p", { class: "hint" }, `seed ${header.seed} · ${moves.length} requests · ${replay.steps.length} ${replay.family === "grid" ? "steps" : "commands"} · `,
+      el("a", { href: `/v1/games/${encodeURIComponent(id)}/picture.svg`, target: "_blank" }, "server picture")),
+  );
+  const slider = $("#replay-slider");
+  slider.max = replay.steps.length;
+  $("#replay-stepper").hidden = false;
+  showReplayAt(0);
+}
+
+function showReplayAt(k) {
+  replay.at = Math.max(0, Math.min(k, replay.steps.length));
+  $("#replay-slider").value = replay.at;
+  const end = replay.at === replay.steps.length;
+  $("#replay-position").textContent = `${replay.family === "grid" ? "step" : "command"} ${replay.at} of ${replay.steps.length}${end && replay.result ? " · ended" : ""}`;
+  if (replay.family === "grid") {
+    let pos = [0, 0];
+    const path = [pos];
+    const visited = new Set(["0,0"]);
+    for (const m of replay.steps.slice(0, replay.at)) {
+      pos = [pos[0] + STEP[m][0], pos[1] + STEP[m][1]];
+      path.push(pos);
+      visited.add(pos.join(","));
+    }
+    // What the robot had seen by then: its cells and their four neighbours.
+    const seen = new Map();
+    for (const k of visited) {
+      const [x, y] = k.split(",").map(Number);
+      for (const [dx, dy] of [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]) {
+        const key = `${x + dx},${y + dy}`;
+        if (replay.cells.has(key)) seen.set(key, replay.cells.get(key));
+        else if (replay.result) seen.set(key, false);
+      }
+    }
+    drawGrid($("#replay-board"), { cells: seen, visited, path, witness: end && replay.result ? replay.result.opt.witness : null });
+  } else if (replay.family === "line") {
+    let at = 0;
+    const points = replay.steps.slice(0, replay.at).map((c) => {
+      at = "goto" in c ? toFloat(c.goto) : at + (c.dir === "-" ? -1 : 1) * toFloat(c.length);
+      return at;
+    });
+    drawLine($("#replay-board"), { points, result: end ? replay.result : null, horizon: toFloat(replay.header.params.horizon) });
+  } else {
+    const points = replay.steps.slice(0, replay.at).map((c) => ({ ray: c.ray, depth: toFloat(c.depth) }));
+    drawRays($("#replay-board"), points, end ? replay.result : null, replay.header.params.rays);
+  }
+  const box = $("#replay-result");
+  box.replaceChildren();
+  if (end && replay.result) {
+    const dl = el("dl", { class: "facts" });
+    if (replay.family === "grid") gridResultFacts(dl, replay.result); else lineResultFacts(dl, replay.result);
+    for (const n of dl.querySelectorAll("[id]")) n.id = `replay-${n.id}`;
+    box.append(el("h2", {}, "Certified result"), dl);
+  }
+}
+
+$("#replay-slider").addEventListener("input", (ev) => showReplayAt(Number(ev.target.value)));
+$("#replay-first").addEventListener("click", () => showReplayAt(0));
+$("#replay-prev").addEventListener("click", () => showReplayAt(replay.at - 1));
+$("#replay-next").addEventListener("click", () => showReplayAt(replay.at + 1));
+$("#replay-last").addEventListener("click", () => showReplayAt(replay.steps.length));
+$("#replay-play").addEventListener("click", () => {
+  clearInterval(replay.timer);
+  if (replay.at >= replay.steps.length) showReplayAt(0);
+  replay.timer = setInterval(() => {
+    if (replay.at >= replay.steps.length) { clearInterval(replay.timer); return; }
+    showReplayAt(replay.at + 1);
+  }, replay.family === "grid" ? 120 : 400);
+});
+
+// ---------- tournaments ----------
+
+async function loadTournaments() {
+  const body = $("#tournament-list tbody");
+  let list;
+  try {
+    list = (await api("/v1/tournaments")).tournaments;
+  } catch (e) {
+    body.replaceChildren(el("tr", {}, el("td", {}, e.message)));
+    return;
+  }
+  if (!list.length) {
+    body.replaceChildren(el("tr", {}, el("td", { class: "hint" }, "No tournaments yet (lowerbound tournament run creates one).")));
+    return;
+  }
+  body.replaceChildren(el("tr", {}, el("th", {}, "name"), el("th", {}, "status"), el("th", {}, "games")),
+    ...list.map((t) => el("tr", { "data-id": t.id, onclick: () => showLeaderboard(t) },
+      el("td", {}, t.name), el("td", {}, t.status), el("td", { class: "num" }, `${t.games_done}/${t.games_total}`))));
+}
+
+async function showLeaderboard(t) {
+  for (const row of document.querySelectorAll("#tournament-list tr")) row.classList.toggle("active", row.dataset.id === t.id);
+  $("#leaderboard-title").textContent = `Leaderboard · ${t.name}`;
+  let board;
+  try {
+    board = await api(`/v1/tournaments/${encodeURIComponent(t.id)}/leaderboard`);
+  } catch (e) {
+    $("#leaderboard").replaceChildren(el("p", { class: "error" }, e.message));
+    return;
+  }
+  const table = el("table", {}, el("tr", {}, el("th", {}, "rank"), el("th", {}, "entrant"), el("th", {}, "worst ratio"),
+    el("th", {}, "≈"), el("th", {}, "games"), el("th", {}, "forfeits"), el("th", {}, "worst game")));
+  board.rows.forEach((r, i) => {
+    const link = r.worst_game ? el("a", { href: "#", onclick: (ev) => { ev.preventDefault(); openReplay(r.worst_game); } }, "replay") : "–";
+    table.append(el("tr", {}, el("td", {}, i + 1), el("td", {}, r.entrant), el("td", { class: "num" }, ratioText(r.worst)),
+      el("td", { class: "num" }, r.worst ? Number(r.worst.value).toFixed(4) : "–"), el("td", { class: "num" }, r.games),
+      el("td", { class: "num" }, r.forfeits), el("td", {}, link)));
+  });
+  $("#leaderboard").replaceChildren(table, el("p", { class: "hint" }, el("a", { href: `/v1/tournaments/${encodeURIComponent(t.id)}/leaderboard?format=csv` }, "CSV")));
+  $("#plot").replaceChildren(el("img", { src: `/v1/tournaments/${encodeURIComponent(t.id)}/plot.svg`, alt: "worst ratio against size" }));
+}
+
+function openReplay(id) {
+  selectTab("replay");
+  $("#replay-id").value = id;
+  loadReplay(id);
+}
+$("#tournaments-refresh").addEventListener("click", loadTournaments);
+
+loadAdversaries();
