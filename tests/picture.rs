@@ -106,3 +106,99 @@ async fn the_picture_follows_the_game_and_unknown_games_are_404() {
     assert!(String::from_utf8_lossy(&missing.stderr).contains("game_not_found"));
     app.stop().await;
 }
+
+/// The `title` text the plot gives an entrant's point in a cell (escaped as SVG writes it).
+fn point_title(entrant: &str, params: &serde_json::Value, worst: &serde_json::Value) -> String {
+    let exact = if worst["den"] == 1 {
+        worst["num"].to_string()
+    } else {
+        format!("{}/{}", worst["num"], worst["den"])
+    };
+    format!("{entrant} {params}: {exact}").replace('"', "&quot;")
+}
+
+#[tokio::test]
+async fn a_tournament_plot_shows_every_worst_ratio_and_unknown_tournaments_are_404() {
+    use std::time::{Duration, Instant};
+    let app = TestApp::start().await;
+    let entrant =
+        |name: &str| json!({"name": name, "version": "1", "kind": "house", "strategy": name});
+    let spec = json!({"name": "sizes", "entrants": [entrant("dfs"), entrant("greedy")],
+        "cells": [{"adversary": "grid/corridor-2@1", "params": {"q": 2}},
+                  {"adversary": "grid/corridor-2@1", "params": {"q": 4}},
+                  {"adversary": "grid/corridor-2@1", "params": {"q": 8}}]});
+    let (st, _, created) = app
+        .call(reqwest::Method::POST, "/v1/tournaments", Some(spec), None)
+        .await;
+    assert_eq!(st, 201, "{created}");
+    let id = created["id"].as_str().unwrap().to_string();
+    let started = Instant::now();
+    loop {
+        let (_, _, t) = app.get(&format!("/v1/tournaments/{id}")).await;
+        if t["status"] == "finished" {
+            break;
+        }
+        assert!(started.elapsed() < Duration::from_secs(120), "{t}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let (_, _, board) = app.get(&format!("/v1/tournaments/{id}/leaderboard")).await;
+
+    let res = app
+        .http
+        .get(format!("{}/v1/tournaments/{id}/plot.svg", app.url))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(res.status(), 200);
+    assert_eq!(res.headers()["content-type"], "image/svg+xml");
+    let svg = res.text().await.unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("tournament sizes"));
+    // One polyline per entrant, and every point the leaderboard's exact worst ratio.
+    assert_eq!(svg.matches(r#"class="entrant""#).count(), 2);
+    for row in board["rows"].as_array().unwrap() {
+        for cell in row["per_cell"].as_array().unwrap() {
+            let title = point_title(
+                row["entrant"].as_str().unwrap(),
+                &cell["params"],
+                &cell["worst"],
+            );
+            assert!(svg.contains(&title), "{title} missing from the plot");
+        }
+    }
+    // The bound at each size comes from the games' results: the line is drawn, with the limit.
+    assert_eq!(svg.matches(r#"class="bound""#).count(), 1);
+    assert!(svg.contains("certified limit 2"));
+
+    let missing = app.get("/v1/tournaments/nosuch/plot.svg").await;
+    assert_problem(&missing, 404, "tournament_not_found");
+
+    // `lowerbound render --tournament` writes the same plot, or a PNG of it.
+    let dir = tempfile::tempdir().unwrap();
+    let (svg_path, png_path) = (dir.path().join("t.svg"), dir.path().join("t.png"));
+    let url = app.url.clone();
+    let (a, b, tid) = (svg_path.clone(), png_path.clone(), id.clone());
+    let (as_svg, as_png, unknown) = tokio::task::spawn_blocking(move || {
+        let run = |id: &str, extra: &[&str], out: &std::path::Path| {
+            std::process::Command::new(BIN)
+                .args(["render", "--tournament", id, "--server", &url, "--out"])
+                .arg(out)
+                .args(extra)
+                .output()
+                .unwrap()
+        };
+        (
+            run(&tid, &[], &a),
+            run(&tid, &["--png"], &b),
+            run("nosuch", &[], &a),
+        )
+    })
+    .await
+    .unwrap();
+    assert!(as_svg.status.success(), "{as_svg:?}");
+    assert!(as_png.status.success(), "{as_png:?}");
+    assert_eq!(std::fs::read_to_string(&svg_path).unwrap(), svg);
+    assert!(std::fs::read(&png_path).unwrap().starts_with(b"\x89PNG"));
+    assert!(!unknown.status.success());
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("404 tournament_not_found"));
+    app.stop().await;
+}
