@@ -199,12 +199,11 @@ function symlog(x) {
  */
 function drawLine(target, { points, result, horizon }) {
   const certificate = result && result.certificate;
-  const executed = certificate && certificate.path ? certificate.path.map(toFloat) : null;
-  const shown = executed || points;
+  const shown = certificate ? executedTurns(certificate) : points;
   const reach = Math.max(4, ...shown.map((p) => Math.abs(p)), horizon ? Math.min(horizon, 4) : 0);
   const span = symlog(reach) * 1.08;
   const W = 680, rowH = 22, top = 44, left = 30, right = 30;
-  const rows = Math.max(points.length, (executed ? executed.length - 1 : 0), 1);
+  const rows = Math.max(shown.length, 1);
   const H = top + rows * rowH + 50;
   const X = (v) => left + ((symlog(v) + span) / (2 * span)) * (W - left - right);
   const svg = svgEl("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}`, class: "line" });
@@ -224,7 +223,7 @@ function drawLine(target, { points, result, horizon }) {
   zero.textContent = "start 0";
   svg.append(zero);
   // The excursions: from each turn point to the next, one row down per command.
-  const turns = [0, ...shown.slice(executed ? 1 : 0)];
+  const turns = [0, ...shown];
   for (let i = 1; i < turns.length; i++) {
     const y = top + (i - 0.5) * rowH;
     const colour = ramp(turns.length <= 2 ? 1 : (i - 1) / (turns.length - 2));
@@ -246,10 +245,34 @@ function drawLine(target, { points, result, horizon }) {
     const x = X(d);
     svg.append(svgEl("line", { x1: x, y1: top - 6, x2: x, y2: H - 30, stroke: "#c62828", "stroke-width": 2, "stroke-dasharray": "5 3" }));
     const label = svgEl("text", { x, y: H - 14, "text-anchor": "middle", "font-size": 12, "font-weight": "bold", fill: "#c62828" });
-    label.textContent = `door at ${t.side === "-" ? "−" : "+"}${t.distance}${t.kind === "limit" ? "⁺" : ""}`;
+    label.textContent = `door at ${t.side === "-" ? "−" : "+"}${t.distance}${t.kind === "limit" ? " (just beyond)" : ""}`;
     svg.append(label);
   }
   target.replaceChildren(svg);
+}
+
+/**
+ * Where the searcher really turned: each command walks its executed length (the certificate's
+ * `executed`, chosen by the adversary) toward where it was sent; the last one ends at the door.
+ */
+function executedTurns(certificate) {
+  const executed = certificate.executed || [];
+  const t = certificate.target;
+  let nominalAt = 0, at = 0;
+  return certificate.commands.map((c, i) => {
+    let dir;
+    if ("goto" in c) {
+      const g = toFloat(c.goto);
+      dir = Math.sign(g - nominalAt);
+      nominalAt = g;
+    } else {
+      dir = c.dir === "-" ? -1 : 1;
+      nominalAt += dir * toFloat(c.length);
+    }
+    if (i < executed.length) at += dir * toFloat(executed[i]);
+    else if (t) at = toFloat(t.distance) * (t.side === "-" ? -1 : 1);
+    return at;
+  });
 }
 
 // ---------- result panels ----------
@@ -268,11 +291,33 @@ function gridResultFacts(dl, r) {
   if (r.bound.claimed) fact(dl, "claimed", `${r.bound.claimed.value} (not certified)`, { source: r.bound.claimed.source });
   fact(dl, "polygon", `${r.polygon.cells} cells, ${r.polygon.edges} edges, ${r.polygon.holes} holes`);
   fact(dl, "search ratio", ratioLong(r.search_ratio));
-  if (r.decisions && r.decisions.length) {
-    const ol = el("ol", { class: "decisions" });
-    for (const d of r.decisions) ol.append(el("li", {}, `step ${d.step}: ${d.detail || d.code}`));
-    fact(dl, "decisions", ol);
+}
+
+/** The adversary's decisions of a grid result, listed. */
+function gridLog(r) {
+  if (!r.decisions || !r.decisions.length) return null;
+  const ol = el("ol", { class: "decisions" });
+  for (const d of r.decisions) ol.append(el("li", {}, `step ${d.step}: ${d.detail || d.code}`));
+  return ol;
+}
+
+/** The line adversary's opportunity log: where it could have said FOUND, and what it did. */
+function lineLog(r) {
+  const ops = (r.certificate && r.certificate.opportunities) || [];
+  if (!ops.length) return null;
+  const table = el("table", { class: "log" }, el("tr", {}, el("th", {}, "command"), el("th", {}, r.certificate.rays ? "ray" : "side"),
+    el("th", {}, "frontier a"), el("th", {}, "ratio r if found"), el("th", {}, "U (best later)"), el("th", {}, "decision")));
+  for (const o of ops) {
+    table.append(el("tr", { class: `decision-${o.decision}` }, el("td", { class: "num" }, o.command + 1), el("td", {}, o.side ?? o.ray),
+      el("td", { class: "num" }, o.a), el("td", { class: "num" }, toFloat(o.r).toFixed(6)),
+      el("td", { class: "num" }, o.U == null ? "–" : Number(o.U).toFixed(6)), el("td", {}, o.decision)));
   }
+  return table;
+}
+
+function showLog(box, title, node) {
+  box.replaceChildren();
+  if (node) box.append(el("h2", {}, title), node);
 }
 
 function lineResultFacts(dl, r) {
@@ -281,23 +326,17 @@ function lineResultFacts(dl, r) {
   if (r.ratio) fact(dl, "≈", Number(r.ratio.value).toFixed(6));
   fact(dl, "commands", r.commands, { id: "result-steps" });
   const t = r.certificate && r.certificate.target;
-  if (t) fact(dl, "door", `${t.side || `ray ${t.ray}`} at ${t.distance} (${t.kind})`, { id: "result-target" });
+  if (t) {
+    const where = t.side ? `${t.side === "-" ? "−" : "+"}${t.distance}` : `ray ${t.ray} at ${t.distance}`;
+    fact(dl, "door", `${where} (${t.kind === "limit" ? "just beyond the frontier: the limit" : "exactly"})`, { id: "result-target" });
+  }
   fact(dl, "bound W(D)", r.bound.finite, { id: "result-bound", source: r.bound.source });
   fact(dl, "limit", r.bound.limit);
-  fact(dl, "score r/W(D)", r.score ? ratioLong(r.score) : "–");
+  fact(dl, "score r/W(D)", r.score ? (ratioText(r.score).length > 14 ? `≈ ${Number(r.score.value).toFixed(6)}` : ratioLong(r.score)) : "–");
   fact(dl, "exact", t ? (t.kind === "exact" ? "yes: the door is at distance 1" : "yes: the limit a⁺, exactly") : "–", {
     id: "result-exact", class: "exact-yes",
   });
   fact(dl, "rule", `${r.rule}${r.forced ? ", forced" : ""}`);
-  const ops = (r.certificate && r.certificate.opportunities) || [];
-  if (ops.length) {
-    const table = el("table", {}, el("tr", {}, el("th", {}, "cmd"), el("th", {}, "side"), el("th", {}, "a"), el("th", {}, "r"), el("th", {}, "")));
-    for (const o of ops) {
-      table.append(el("tr", {}, el("td", {}, o.command), el("td", {}, o.side ?? o.ray), el("td", {}, o.a),
-        el("td", { class: "num" }, Number(toFloat(o.r)).toFixed(4)), el("td", {}, o.decision)));
-    }
-    fact(dl, "adversary", table);
-  }
 }
 
 // ---------- play ----------
@@ -387,6 +426,8 @@ async function startGame() {
   $("#game-title").textContent = `${created.adversary} ${JSON.stringify(created.params)}`;
   $("#game-id").textContent = created.id;
   $("#result").hidden = true;
+  $("#play-log").replaceChildren();
+  $("#seq").textContent = "0";
   $("#controls-grid").hidden = a.family !== "grid";
   $("#controls-line").hidden = a.family === "grid";
   $("#steps-label").textContent = a.family === "grid" ? "steps" : "commands";
@@ -427,6 +468,7 @@ function applyObservation(obs, moves) {
     play.steps = obs.commands;
   }
   $("#steps").textContent = play.steps;
+  $("#seq").textContent = play.seq;
 }
 
 function redraw() {
@@ -503,7 +545,13 @@ async function showResult(result) {
   play.result = result;
   const dl = $("#result-facts");
   dl.replaceChildren();
-  if (play.family === "grid") gridResultFacts(dl, result); else lineResultFacts(dl, result);
+  if (play.family === "grid") {
+    gridResultFacts(dl, result);
+    showLog($("#play-log"), "The adversary's decisions", gridLog(result));
+  } else {
+    lineResultFacts(dl, result);
+    showLog($("#play-log"), "The adversary's opportunities", lineLog(result));
+  }
   $("#result").hidden = false;
   document.body.dataset.resultRatio = ratioText(result.ratio);
 }
@@ -685,9 +733,13 @@ function showReplayAt(k) {
   box.replaceChildren();
   if (end && replay.result) {
     const dl = el("dl", { class: "facts" });
-    if (replay.family === "grid") gridResultFacts(dl, replay.result); else lineResultFacts(dl, replay.result);
+    const grid = replay.family === "grid";
+    if (grid) gridResultFacts(dl, replay.result); else lineResultFacts(dl, replay.result);
     for (const n of dl.querySelectorAll("[id]")) n.id = `replay-${n.id}`;
     box.append(el("h2", {}, "Certified result"), dl);
+    const log = el("div");
+    showLog(log, grid ? "The adversary's decisions" : "The adversary's opportunities", grid ? gridLog(replay.result) : lineLog(replay.result));
+    box.append(log);
   }
 }
 
