@@ -163,16 +163,21 @@ enum Picture {
 
 /// `GET /v1/tournaments/{id}/plot.svg`, or the server's problem as one line.
 async fn tournament_plot(server: &str, id: &str) -> Result<String, String> {
-    let url = format!("{}/v1/tournaments/{id}/plot.svg", server.trim_end_matches('/'));
+    let url = format!(
+        "{}/v1/tournaments/{id}/plot.svg",
+        server.trim_end_matches('/')
+    );
     let res = reqwest::get(&url).await.map_err(|e| format!("HTTP: {e}"))?;
     let status = res.status().as_u16();
     let text = res.text().await.map_err(|e| format!("HTTP: {e}"))?;
     if status >= 300 {
         let problem: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-        return Err(match (problem["code"].as_str(), problem["detail"].as_str()) {
-            (Some(code), Some(detail)) => format!("{status} {code}: {detail}"),
-            _ => format!("status {status}: {text}"),
-        });
+        return Err(
+            match (problem["code"].as_str(), problem["detail"].as_str()) {
+                (Some(code), Some(detail)) => format!("{status} {code}: {detail}"),
+                _ => format!("status {status}: {text}"),
+            },
+        );
     }
     Ok(text)
 }

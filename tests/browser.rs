@@ -4,7 +4,9 @@
 //!
 //! The browser tests look for Chromium at `LOWERBOUND_CHROMIUM` or `/usr/bin/chromium`. When
 //! it is missing they print why and pass, except under `CI=true`, where they fail. They save
-//! screenshots of the finished games to `docs/pictures/web-grid.png` and `web-line.png`.
+//! screenshots of the finished games (`web-grid.png`, `web-line.png`, `web-replay.png`,
+//! `web-tournament.png`); `LOWERBOUND_PICTURES=docs/pictures` puts them where the README
+//! shows them.
 
 mod common;
 
@@ -44,7 +46,9 @@ async fn the_page_and_its_assets_are_served_with_types_and_cache_headers() {
         ("/assets/app.js", "text/javascript; charset=utf-8"),
         ("/assets/style.css", "text/css; charset=utf-8"),
     ] {
-        let start = html.find(&format!("{name}?v=")).expect("a versioned asset URL");
+        let start = html
+            .find(&format!("{name}?v="))
+            .expect("a versioned asset URL");
         let url: String = html[start..].chars().take_while(|c| *c != '"').collect();
         let res = app
             .http
@@ -92,6 +96,8 @@ struct Browser {
     child: tokio::process::Child,
     page: Socket,
     next_id: u64,
+    /// Uncaught JavaScript exceptions the page reported.
+    exceptions: Vec<String>,
     _profile: tempfile::TempDir,
 }
 
@@ -187,8 +193,10 @@ impl Browser {
             child,
             page,
             next_id: 0,
+            exceptions: Vec::new(),
             _profile: profile,
         };
+        browser.call("Runtime.enable", json!({})).await;
         browser
             .call(
                 "Emulation.setDeviceMetricsOverride",
@@ -217,6 +225,13 @@ impl Browser {
                 continue;
             };
             let reply: Value = serde_json::from_str(text.as_str()).unwrap();
+            if reply["method"] == "Runtime.exceptionThrown" {
+                let details = &reply["params"]["exceptionDetails"];
+                self.exceptions.push(format!(
+                    "{} {}",
+                    details["text"], details["exception"]["description"]
+                ));
+            }
             if reply["id"] == id {
                 assert!(reply["error"].is_null(), "{method}: {reply}");
                 return reply["result"].clone();
@@ -336,14 +351,30 @@ impl Browser {
             .decode(shot["data"].as_str().unwrap())
             .unwrap();
         assert!(png.starts_with(b"\x89PNG"));
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/pictures");
+        let dir = screenshot_dir();
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join(name), png).unwrap();
     }
 
+    /// Closes the browser; the page must not have thrown.
     async fn close(mut self) {
         let _ = self.call("Browser.close", json!({})).await;
         let _ = tokio::time::timeout(Duration::from_secs(10), self.child.wait()).await;
+        assert!(
+            self.exceptions.is_empty(),
+            "the page threw: {:?}",
+            self.exceptions
+        );
+    }
+}
+
+/// Where screenshots go: `LOWERBOUND_PICTURES` (relative to the repository; the README's are
+/// made with `LOWERBOUND_PICTURES=docs/pictures`), else a folder under the build directory, so
+/// that a plain test run leaves the tree as it was (every run's game ids differ).
+fn screenshot_dir() -> PathBuf {
+    match std::env::var_os("LOWERBOUND_PICTURES") {
+        Some(dir) => Path::new(env!("CARGO_MANIFEST_DIR")).join(dir),
+        None => Path::new(env!("CARGO_TARGET_TMPDIR")).join("screenshots"),
     }
 }
 
@@ -402,13 +433,23 @@ async fn a_simple_polygon_game_played_with_the_arrow_keys_shows_the_apis_result(
     assert_eq!(status, 200, "{result}");
     assert_eq!(result["steps"], walk.len());
     assert_eq!(browser.text("#result-status").await, "finished");
-    assert_eq!(browser.text("#result-ratio").await, ratio_text(&result["ratio"]));
-    assert_eq!(browser.text("#result-steps").await, result["steps"].to_string());
+    assert_eq!(
+        browser.text("#result-ratio").await,
+        ratio_text(&result["ratio"])
+    );
+    assert_eq!(
+        browser.text("#result-steps").await,
+        result["steps"].to_string()
+    );
     assert_eq!(
         browser.text("#result-opt").await,
         result["opt"]["length"].to_string()
     );
-    let exact = if result["opt"]["exact"] == true { "yes" } else { "no" };
+    let exact = if result["opt"]["exact"] == true {
+        "yes"
+    } else {
+        "no"
+    };
     assert!(browser.text("#result-exact").await.starts_with(exact));
     assert_eq!(
         browser.text("#result-bound").await,
@@ -466,7 +507,10 @@ async fn a_line_game_played_by_typing_turn_points_shows_the_apis_result() {
         assert_eq!(commands[i]["goto"], *turn, "{commands}");
     }
     assert_eq!(browser.text("#result-status").await, "finished");
-    assert_eq!(browser.text("#result-ratio").await, ratio_text(&result["ratio"]));
+    assert_eq!(
+        browser.text("#result-ratio").await,
+        ratio_text(&result["ratio"])
+    );
     assert_eq!(browser.text("#result-steps").await, typed.to_string());
     assert_eq!(
         browser.text("#result-bound").await,
@@ -522,7 +566,12 @@ async fn a_replay_steps_to_the_apis_result_and_a_leaderboard_shows_the_apis_rank
         browser.text("#replay-position").await,
         format!("step 1 of {}", walk.len())
     );
-    assert!(browser.eval("document.querySelector('#replay-result-ratio')").await.is_null());
+    assert!(
+        browser
+            .eval("document.querySelector('#replay-result-ratio')")
+            .await
+            .is_null()
+    );
     browser
         .eval("document.querySelector('#replay-last').click()")
         .await;
@@ -553,7 +602,9 @@ async fn a_replay_steps_to_the_apis_result_and_a_leaderboard_shows_the_apis_rank
         .eval("document.querySelector('#tab-tournaments').click()")
         .await;
     browser
-        .wait_for(&format!("document.querySelector('#tournament-list tr[data-id=\"{tid}\"]')"))
+        .wait_for(&format!(
+            "document.querySelector('#tournament-list tr[data-id=\"{tid}\"]')"
+        ))
         .await;
     browser
         .eval(&format!(

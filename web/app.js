@@ -431,6 +431,8 @@ async function startGame() {
   $("#controls-grid").hidden = a.family !== "grid";
   $("#controls-line").hidden = a.family === "grid";
   $("#steps-label").textContent = a.family === "grid" ? "steps" : "commands";
+  $("#turn-label").textContent = a.family === "rays" ? "Excursions" : "Turn points";
+  $("#turn").placeholder = a.family === "rays" ? "e.g. 0:1 1:2 2:4" : "e.g. 1 -2 4 -8";
   $("#line-hint").textContent = a.family === "rays"
     ? "Type excursions as ray:depth (e.g. 0:1 1:2 2:4) and press Enter. The origin is recognised; nothing else is seen until the target is found."
     : "Type where to turn (exact numbers such as 3/2), several at once if you like, and press Enter. The searcher is blind: you learn nothing until the door is found.";

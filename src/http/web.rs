@@ -42,7 +42,10 @@ impl Asset {
             .and_then(|v| v.to_str().ok())
             .is_some_and(|tags| tags.split(',').any(|t| t.trim() == self.etag));
         let headers = [
-            (header::CONTENT_TYPE, HeaderValue::from_static(self.content_type)),
+            (
+                header::CONTENT_TYPE,
+                HeaderValue::from_static(self.content_type),
+            ),
             (
                 header::CACHE_CONTROL,
                 HeaderValue::from_static(self.cache_control),
@@ -106,7 +109,10 @@ fn assets() -> &'static Assets {
 /// problem+json 404.
 pub fn router() -> Router<AppState> {
     Router::new()
-        .route("/", get(|h: HeaderMap| async move { assets().index.respond(&h) }))
+        .route(
+            "/",
+            get(|h: HeaderMap| async move { assets().index.respond(&h) }),
+        )
         .route(
             "/assets/app.js",
             get(|h: HeaderMap| async move { assets().script.respond(&h) }),

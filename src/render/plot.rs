@@ -81,7 +81,11 @@ struct Axis {
 
 impl Axis {
     fn new(lo: f64, hi: f64, log: bool, a: f64, b: f64) -> Axis {
-        let (lo, hi) = if log { (lo.log2(), hi.log2()) } else { (lo, hi) };
+        let (lo, hi) = if log {
+            (lo.log2(), hi.log2())
+        } else {
+            (lo, hi)
+        };
         // A single value sits in the middle of the axis.
         let (lo, hi) = if hi - lo < 1e-12 {
             (lo - 1.0, hi + 1.0)
@@ -133,7 +137,9 @@ fn tick_label(v: f64, log: bool) -> String {
 
 /// The value of a bound string (`"9/8"`, `"8.841200572"`), for drawing.
 fn bound_value(s: &str) -> Option<f64> {
-    Ratio::parse(s).map(|r| r.to_f64()).filter(|v| v.is_finite())
+    Ratio::parse(s)
+        .map(|r| r.to_f64())
+        .filter(|v| v.is_finite())
 }
 
 /// Draws the ratio-against-size plot of a tournament named `title` (see the module doc).

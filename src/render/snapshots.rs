@@ -207,7 +207,10 @@ fn a_tournament_plot_from_a_fixed_leaderboard() {
         },
     ];
     let svg = tournament_plot_svg("tournament sizes", &cells, &entrants);
-    assert_eq!(svg, tournament_plot_svg("tournament sizes", &cells, &entrants));
+    assert_eq!(
+        svg,
+        tournament_plot_svg("tournament sizes", &cells, &entrants)
+    );
     if let Some(dir) = std::env::var_os("LOWERBOUND_PICTURES") {
         let dir = std::path::PathBuf::from(dir);
         std::fs::write(dir.join("tournament-plot.svg"), &svg).unwrap();
