@@ -328,13 +328,15 @@ function lineResultFacts(dl, r) {
   const t = r.certificate && r.certificate.target;
   if (t) {
     const where = t.side ? `${t.side === "-" ? "−" : "+"}${t.distance}` : `ray ${t.ray} at ${t.distance}`;
-    fact(dl, "door", `${where} (${t.kind === "limit" ? "just beyond the frontier: the limit" : "exactly"})`, { id: "result-target" });
+    fact(dl, "door", where, { id: "result-target" });
   }
   fact(dl, "bound W(D)", r.bound.finite, { id: "result-bound", source: r.bound.source });
   fact(dl, "limit", r.bound.limit);
   fact(dl, "score r/W(D)", r.score ? (ratioText(r.score).length > 14 ? `≈ ${Number(r.score.value).toFixed(6)}` : ratioLong(r.score)) : "–");
-  fact(dl, "exact", t ? (t.kind === "exact" ? "yes: the door is at distance 1" : "yes: the limit a⁺, exactly") : "–", {
-    id: "result-exact", class: "exact-yes",
+  // The ratio is always exact; what varies is whether the door sits at a point or the ratio is
+  // the limit as the door approaches the frontier from beyond.
+  fact(dl, "target", t ? (t.kind === "exact" ? "exact: the door is at distance 1" : "limit a⁺: the door just beyond the frontier") : "not found", {
+    id: "result-exact", class: t ? "exact-yes" : "exact-no",
   });
   fact(dl, "rule", `${r.rule}${r.forced ? ", forced" : ""}`);
 }
