@@ -142,19 +142,6 @@ function drawGrid(target, { cells, visited, path, witness }) {
     svg.append(s);
   }
   const centre = ([x, y]) => [px(x) + size / 2, py(y) + size / 2];
-  if (witness) {
-    let pos = [0, 0];
-    const pts = [centre(pos)];
-    for (const m of witness) {
-      pos = [pos[0] + STEP[m][0], pos[1] + STEP[m][1]];
-      pts.push(centre(pos));
-    }
-    svg.append(svgEl("polyline", {
-      points: pts.map((p) => p.join(",")).join(" "), fill: "none", stroke: "#2e7d32",
-      "stroke-width": Math.max(1.5, size / 9), "stroke-dasharray": `${size / 4} ${size / 5}`,
-      "stroke-linejoin": "round", opacity: 0.85, class: "witness",
-    }));
-  }
   // The path, one segment per step, coloured from first to last.
   const n = path.length - 1;
   for (let i = 0; i < n; i++) {
@@ -163,6 +150,23 @@ function drawGrid(target, { cells, visited, path, witness }) {
     svg.append(svgEl("line", {
       x1, y1, x2, y2, stroke: ramp(n <= 1 ? 1 : i / (n - 1)),
       "stroke-width": Math.max(2, size / 6), "stroke-linecap": "round", opacity: 0.9,
+    }));
+  }
+  // The witness tour of OPT over the path, so both stay visible.
+  if (witness) {
+    // Drawn a little off the cell centres, beside the robot's path rather than on it.
+    const shift = size * 0.2;
+    const beside = (p) => centre(p).map((v) => v + shift);
+    let pos = [0, 0];
+    const pts = [beside(pos)];
+    for (const m of witness) {
+      pos = [pos[0] + STEP[m][0], pos[1] + STEP[m][1]];
+      pts.push(beside(pos));
+    }
+    svg.append(svgEl("polyline", {
+      points: pts.map((p) => p.join(",")).join(" "), fill: "none", stroke: "#1b5e20",
+      "stroke-width": Math.max(1.5, size / 12), "stroke-dasharray": `${size / 5} ${size / 6}`,
+      "stroke-linejoin": "round", opacity: 0.85, class: "witness",
     }));
   }
   const robot = centre(path[path.length - 1]);
