@@ -414,7 +414,8 @@ async fn a_simple_polygon_game_played_with_the_arrow_keys_shows_the_apis_result(
     let id = browser
         .start_game("grid/simple-7-6@1", &[("blocks", "2")])
         .await;
-    for (i, letter) in walk.chars().enumerate() {
+    let (first, second) = walk.split_at(walk.len() / 2);
+    for (i, letter) in first.chars().enumerate() {
         let (key, code) = arrow(letter);
         browser.press(key, key, code, None).await;
         // The page shows each step once the server has answered it over the WebSocket.
@@ -424,6 +425,19 @@ async fn a_simple_polygon_game_played_with_the_arrow_keys_shows_the_apis_result(
                 i + 1
             ))
             .await;
+    }
+    // The rest as fast as the keys go, and one key too many: the page batches keys pressed
+    // while a request is out, and the step after the end is refused (or never sent).
+    let last = walk.chars().last().unwrap();
+    let extra = match last {
+        'N' => 'S',
+        'S' => 'N',
+        'E' => 'W',
+        _ => 'E',
+    };
+    for letter in second.chars().chain([extra]) {
+        let (key, code) = arrow(letter);
+        browser.press(key, key, code, None).await;
     }
     browser
         .wait_for("document.body.dataset.gameStatus === 'finished' && document.querySelector('#result-ratio')")

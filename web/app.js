@@ -526,6 +526,8 @@ function onFrame(frame) {
       play.seq = p.seq;
       acceptApplied(sent, p.applied, p.observation);
       showError($("#play-error"), `${p.detail} (${p.reason})`);
+      // The applied prefix may have ended the game: ask the API where it stands.
+      syncStatus();
     } else if (p.code === "seq_mismatch") {
       play.seq = p.expected_seq;
       showError($("#play-error"), p.detail);
@@ -549,7 +551,20 @@ function acceptApplied(sent, applied, observation) {
   }
 }
 
-async function showResult(result) {
+async function syncStatus() {
+  const game = play.game;
+  try {
+    const snapshot = await api(`/v1/games/${game.id}`);
+    if (play.game !== game || snapshot.status === "running") return;
+    setStatus(snapshot.status);
+    showResult(await api(`/v1/games/${game.id}/result`));
+    redraw();
+  } catch (e) {
+    showError($("#play-error"), e.message);
+  }
+}
+
+function showResult(result) {
   play.result = result;
   const dl = $("#result-facts");
   dl.replaceChildren();
@@ -571,7 +586,9 @@ document.addEventListener("keydown", (ev) => {
   if (!m) return;
   ev.preventDefault();
   const last = play.path[play.path.length - 1];
-  const queued = play.pending.reduce((p, q) => [p[0] + STEP[q][0], p[1] + STEP[q][1]], last);
+  // Where the robot will stand once the request out and the keys queued are applied.
+  const ahead = [...(play.inFlight ? play.inFlight.moves : ""), ...play.pending];
+  const queued = ahead.reduce((p, q) => [p[0] + STEP[q][0], p[1] + STEP[q][1]], last);
   const next = `${queued[0] + STEP[m][0]},${queued[1] + STEP[m][1]}`;
   if (play.cells.get(next) === false) {
     showError($("#play-error"), "That cell is blocked.");
