@@ -205,8 +205,9 @@ fn panel(
         .map(|(_, c)| c.bound.as_deref().and_then(bound_value))
         .collect();
 
-    // Ratios are at least 1; the axis covers every point and every reference line.
-    let mut y_hi: f64 = 1.0;
+    // The axis covers every point and every reference line, and no more: ratios near 9 would
+    // be squashed flat by an axis from 1.
+    let mut y_hi: f64 = f64::NEG_INFINITY;
     let mut y_lo: f64 = f64::INFINITY;
     let mut consider = |v: f64| {
         y_hi = y_hi.max(v);
@@ -225,7 +226,11 @@ fn panel(
     if let Some((v, _)) = &claimed {
         consider(*v);
     }
-    let y_lo = if y_lo.is_finite() { y_lo.min(1.0) } else { 1.0 };
+    let (y_lo, y_hi) = if y_lo.is_finite() {
+        (y_lo, y_hi)
+    } else {
+        (1.0, 1.0)
+    };
     let pad = ((y_hi - y_lo) * 0.08).max(0.02);
 
     svg.text(
@@ -483,6 +488,35 @@ mod tests {
             bound: None,
         };
         assert_eq!(size_key(&[&map]), None);
+    }
+
+    #[test]
+    fn horizons_spread_over_powers_of_two_get_a_logarithmic_axis() {
+        let cells: Vec<PlotCell> = [("1024", "8.497203878"), ("65536", "8.765832697"), ("1048576", "8.841200572")]
+            .iter()
+            .map(|(d, w)| PlotCell {
+                adversary: "line/door@1".into(),
+                params: json!({"horizon": d, "delta": "0", "model": "none", "rule": "dynamic", "max_commands": 10000}),
+                bound: Some(w.to_string()),
+            })
+            .collect();
+        let doubling = PlotEntrant {
+            entrant: "doubling@1".into(),
+            worst: ["1024", "65536", "1048576"]
+                .iter()
+                .map(|_| Ratio::parse("8.99"))
+                .collect(),
+        };
+        let svg = tournament_plot_svg("line", &cells, &[doubling]);
+        assert!(svg.contains("horizon (logarithmic)"));
+        for tick in ["2^10", "2^16", "2^20"] {
+            assert!(svg.contains(&format!(">{tick}</text>")), "{tick}");
+        }
+        assert!(svg.contains("certified limit 9"));
+        assert!(!svg.contains(r#"class="claimed""#));
+        if let Some(dir) = std::env::var_os("LOWERBOUND_PICTURES") {
+            std::fs::write(std::path::Path::new(&dir).join("line-plot.svg"), &svg).unwrap();
+        }
     }
 
     #[test]
