@@ -3,9 +3,9 @@
 
 use super::AppState;
 use super::problem::ApiError;
+use super::tournaments::tournament_error;
 use crate::game::ratio::Ratio;
 use crate::render::{PlotCell, PlotEntrant, tournament_plot_svg};
-use crate::tournament::TournamentError;
 use axum::extract::{Path, State};
 use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
@@ -16,18 +16,6 @@ use utoipa_axum::routes;
 /// The routes of this resource.
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new().routes(routes!(get_plot))
-}
-
-fn plot_error(e: TournamentError) -> ApiError {
-    match e {
-        TournamentError::NotFound(id) => ApiError::TournamentNotFound(id),
-        TournamentError::Invalid(detail) => ApiError::Validation(detail),
-        e @ TournamentError::Unauthorized => ApiError::Unauthorized(e.to_string()),
-        TournamentError::Store(e) => {
-            tracing::warn!(error = %e, "store failure");
-            ApiError::StoreUnavailable
-        }
-    }
 }
 
 /// The bound a game's result certifies at that game's parameters: a grid result's
@@ -53,12 +41,16 @@ async fn get_plot(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let summary = state.tournaments.summary(&id).await.map_err(plot_error)?;
+    let summary = state
+        .tournaments
+        .summary(&id)
+        .await
+        .map_err(tournament_error)?;
     let board = state
         .tournaments
         .leaderboard(&id)
         .await
-        .map_err(plot_error)?;
+        .map_err(tournament_error)?;
     let name = summary["name"].as_str().unwrap_or(&id).to_string();
     let mut cells: Vec<PlotCell> = summary["cells"]
         .as_array()

@@ -25,7 +25,8 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(get_leaderboard))
 }
 
-fn tournament_error(e: TournamentError) -> ApiError {
+/// The problem a tournament operation's failure is answered with.
+pub(super) fn tournament_error(e: TournamentError) -> ApiError {
     match e {
         TournamentError::Invalid(detail) => ApiError::Validation(detail),
         TournamentError::NotFound(id) => ApiError::TournamentNotFound(id),
