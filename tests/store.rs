@@ -533,7 +533,19 @@ async fn pull_games_sync_with_their_ordinary_games(url: String) {
             .unwrap()
             .unwrap();
         assert_eq!(g.idx, i as u64);
-        store.set_tournament_game("t", g.idx, id).await.unwrap();
+        assert!(
+            !store
+                .set_tournament_game("t", g.idx, "other", id)
+                .await
+                .unwrap(),
+            "only the claim's holder links a game"
+        );
+        assert!(
+            store
+                .set_tournament_game("t", g.idx, "i", id)
+                .await
+                .unwrap()
+        );
     }
     // g0 finished, g1 truncated, g2 moved at 5 s (so it is seen then, not at its claim).
     store
@@ -606,6 +618,13 @@ async fn cancelling_keeps_results_and_hands_out_nothing(url: String) {
         Some("cancelled")
     );
     assert_eq!(store.cancel_tournament("nope").await.unwrap(), None);
+    assert!(
+        !store
+            .set_tournament_game("t", b.idx, "a", "late")
+            .await
+            .unwrap(),
+        "a game created while the tournament was cancelled is not linked"
+    );
     let p = store.tournament_progress("t").await.unwrap();
     assert_eq!(
         (p.pending, p.playing, p.finished, p.cancelled),

@@ -428,21 +428,29 @@ impl Store {
         })
     }
 
-    /// Links a tournament game to the ordinary game created for it.
+    /// Links a tournament game to the ordinary game created for it, if `instance` still holds
+    /// its claim; `false` when it does not (the tournament was cancelled meanwhile, or the
+    /// claim went to another instance), and the created game must not be played.
     pub async fn set_tournament_game(
         &self,
         id: &str,
         idx: u64,
+        instance: &str,
         game_id: &str,
-    ) -> Result<(), StoreError> {
+    ) -> Result<bool, StoreError> {
         with_pool!(self, pool => {
-            sqlx::query("UPDATE tournament_games SET game_id = $1 WHERE tournament_id = $2 AND idx = $3")
-                .bind(game_id)
-                .bind(id)
-                .bind(idx as i64)
-                .execute(pool)
-                .await?;
-            Ok(())
+            let n = sqlx::query(
+                "UPDATE tournament_games SET game_id = $1
+                 WHERE tournament_id = $2 AND idx = $3 AND status = 'playing' AND claimed_by = $4",
+            )
+            .bind(game_id)
+            .bind(id)
+            .bind(idx as i64)
+            .bind(instance)
+            .execute(pool)
+            .await?
+            .rows_affected();
+            Ok(n > 0)
         })
     }
 

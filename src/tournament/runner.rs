@@ -172,6 +172,14 @@ struct ServerGame<'a> {
     stop: &'a CancellationToken,
 }
 
+/// Why no game could be made ready for a tournament game.
+enum GameFor {
+    /// The game cannot be played (the entrant forfeits it, with this reason).
+    Forfeit(String),
+    /// The claim was lost while the game was being created (cancelled or taken over).
+    ClaimLost,
+}
+
 /// Why a server player stopped before its game ended.
 enum Stopped {
     /// The server is shutting down, the tournament was cancelled, or the claim was lost.
@@ -467,7 +475,7 @@ impl Tournaments {
         id: &str,
         spec: &TournamentSpec,
         tg: &TournamentGame,
-    ) -> Result<Result<(String, String), String>, StoreError> {
+    ) -> Result<Result<(String, String), GameFor>, StoreError> {
         if let Some(game_id) = &tg.game_id {
             return match self.live.reissue_token(game_id).await? {
                 Some(token) => Ok(Ok((game_id.clone(), token))),
@@ -475,7 +483,7 @@ impl Tournaments {
             };
         }
         let Some(cell) = spec.cells.get(tg.cell) else {
-            return Ok(Err("the cell is not in the spec".into()));
+            return Ok(Err(GameFor::Forfeit("the cell is not in the spec".into())));
         };
         let created = match self
             .live
@@ -490,11 +498,16 @@ impl Tournaments {
         {
             Ok(c) => c,
             Err(CreateError::Store(e)) => return Err(e),
-            Err(CreateError::Setup(e)) => return Ok(Err(e.to_string())),
+            Err(CreateError::Setup(e)) => return Ok(Err(GameFor::Forfeit(e.to_string()))),
         };
-        self.store()
-            .set_tournament_game(id, tg.idx, &created.id)
+        let linked = self
+            .store()
+            .set_tournament_game(id, tg.idx, &self.instance, &created.id)
             .await?;
+        if !linked {
+            // Cancelled (or taken over) while the game was being created: nobody plays it.
+            return Ok(Err(GameFor::ClaimLost));
+        }
         Ok(Ok((created.id, created.token)))
     }
 
@@ -533,7 +546,8 @@ impl Tournaments {
         };
         let (game_id, token) = match self.game_for(id, spec, tg).await? {
             Ok(g) => g,
-            Err(reason) => return forfeit(reason),
+            Err(GameFor::Forfeit(reason)) => return forfeit(reason),
+            Err(GameFor::ClaimLost) => return Ok(Err(Stopped::Interrupted)),
         };
         let Some((record, moves)) = self.store().load_game(&game_id).await? else {
             return Err(StoreError::Corrupt(format!("game {game_id} is missing")));
@@ -895,10 +909,11 @@ impl Tournaments {
         else {
             return Ok(None);
         };
-        let (game_id, token) = self
-            .game_for(id, &spec, &tg)
-            .await?
-            .map_err(TournamentError::Invalid)?;
+        let (game_id, token) = match self.game_for(id, &spec, &tg).await? {
+            Ok(g) => g,
+            Err(GameFor::Forfeit(reason)) => return Err(TournamentError::Invalid(reason)),
+            Err(GameFor::ClaimLost) => return Ok(None),
+        };
         let (record, moves) = self
             .store()
             .load_game(&game_id)
