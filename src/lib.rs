@@ -20,11 +20,28 @@ use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
+pub use http::limits::Limits;
+
 /// How to run a server.
 #[derive(Clone, Debug)]
 pub struct Config {
     /// The database URL: `sqlite://lowerbound.db?mode=rwc` or `postgres://HOST/DATABASE`.
     pub database_url: String,
+    /// What one client may do (rates, running games, timeouts).
+    pub limits: Limits,
+    /// A switch that makes store writes fail on demand (tests only; `None` in production).
+    pub store_faults: Option<store::FaultSwitch>,
+}
+
+impl Config {
+    /// A server on `database_url` with the default limits.
+    pub fn new(database_url: impl Into<String>) -> Config {
+        Config {
+            database_url: database_url.into(),
+            limits: Limits::default(),
+            store_faults: None,
+        }
+    }
 }
 
 /// The application router over an opened store.
@@ -50,7 +67,11 @@ pub async fn run_with_ready(
     ready: impl FnOnce(),
 ) -> Result<(), RunError> {
     let store = store::Store::open(&config.database_url).await?;
-    let live = Arc::new(live::LiveGames::new(store.clone()));
+    let live = Arc::new(
+        live::LiveGames::new(store.clone())
+            .with_games_per_client(config.limits.live_games_per_client)
+            .with_faults(config.store_faults.clone()),
+    );
     let shutdown_token = CancellationToken::new();
     let tournaments = tournament::Tournaments::new(live.clone(), shutdown_token.clone());
     tournaments.resume_all().await?;
@@ -59,18 +80,18 @@ pub async fn run_with_ready(
         shutdown: shutdown_token,
         sockets: TaskTracker::new(),
         tournaments: tournaments.clone(),
+        limits: config.limits,
     };
     let cancel = state.shutdown.clone();
     let sockets = state.sockets.clone();
     let router = app(state);
     ready();
-    axum::serve(listener, router)
-        .with_graceful_shutdown(async move {
-            shutdown.await;
-            cancel.cancel();
-        })
-        .await
-        .map_err(RunError::Io)?;
+    http::serve::serve(listener, router, &config.limits, async move {
+        shutdown.await;
+        cancel.cancel();
+    })
+    .await
+    .map_err(RunError::Io)?;
     sockets.close();
     sockets.wait().await;
     tournaments.close().await;
@@ -112,12 +133,10 @@ impl TemporaryServer {
     /// Starts it and waits until it accepts connections.
     pub async fn start() -> Result<TemporaryServer, RunError> {
         let dir = tempfile::tempdir().map_err(RunError::Io)?;
-        let config = Config {
-            database_url: format!(
-                "sqlite://{}?mode=rwc",
-                dir.path().join("smoke.db").display()
-            ),
-        };
+        let config = Config::new(format!(
+            "sqlite://{}?mode=rwc",
+            dir.path().join("smoke.db").display()
+        ));
         let listener = TcpListener::bind("127.0.0.1:0")
             .await
             .map_err(RunError::Io)?;

@@ -30,6 +30,8 @@ enum Command {
             default_value = "sqlite://lowerbound.db?mode=rwc"
         )]
         database_url: String,
+        #[command(flatten)]
+        limits: lowerbound::http::limits::LimitArgs,
     },
     /// Play a reference strategy against an adversary on a server and print the result.
     Play(lowerbound::client::PlayArgs),
@@ -116,7 +118,8 @@ async fn run_async(command: Command) -> ExitCode {
         Command::Serve {
             listen,
             database_url,
-        } => serve(listen, database_url).await,
+            limits,
+        } => serve(listen, database_url, limits.limits()).await,
         Command::Play(args) => match lowerbound::client::play(&args).await {
             Ok(code) => code,
             Err(e) => {
@@ -173,7 +176,7 @@ async fn render(id: &str, server: &str, out: &std::path::Path, png: bool, scale:
     }
 }
 
-async fn serve(listen: SocketAddr, database_url: String) -> ExitCode {
+async fn serve(listen: SocketAddr, database_url: String, limits: lowerbound::Limits) -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
@@ -189,7 +192,10 @@ async fn serve(listen: SocketAddr, database_url: String) -> ExitCode {
         }
     };
     let addr = listener.local_addr().map_or(listen, |a| a);
-    let config = lowerbound::Config { database_url };
+    let config = lowerbound::Config {
+        limits,
+        ..lowerbound::Config::new(database_url)
+    };
     // Print the address only once the store is open and the server accepts connections.
     let ready = move || {
         use std::io::Write;

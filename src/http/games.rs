@@ -65,9 +65,11 @@ const MAX_PLAYER_LEN: usize = 100;
         (status = 201, description = "The game, its secret token and the first observation", body = Object),
         (status = 400, description = "validation_failed", content_type = "application/problem+json"),
         (status = 404, description = "adversary_not_found", content_type = "application/problem+json"),
+        (status = 429, description = "too_many_games: this address has as many running games as it may; or rate_limited", content_type = "application/problem+json"),
     ))]
 async fn create_game(
     State(state): State<AppState>,
+    extensions: axum::http::Extensions,
     AppJson(req): AppJson<CreateGame>,
 ) -> Result<Response, ApiError> {
     if req
@@ -86,9 +88,14 @@ async fn create_game(
             "`player` must not contain U+0000".to_string(),
         ));
     }
+    let slot = state
+        .live
+        .claim_slot(super::limits::client_ip(&extensions))
+        .map_err(|e| ApiError::TooManyGames(e.to_string()))?;
     let created = state
         .live
-        .create(
+        .create_owned(
+            slot,
             req.adversary,
             req.params,
             req.seed,

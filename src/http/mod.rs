@@ -3,7 +3,9 @@
 mod adversaries;
 mod games;
 pub mod json;
+pub mod limits;
 pub mod problem;
+pub mod serve;
 mod tournaments;
 mod ws;
 
@@ -47,6 +49,8 @@ pub struct AppState {
     pub sockets: TaskTracker,
     /// The tournaments and their runners.
     pub tournaments: Arc<crate::tournament::Tournaments>,
+    /// What one client may do.
+    pub limits: limits::Limits,
 }
 
 #[derive(OpenApi)]
@@ -81,8 +85,11 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
     api().split_for_parts().1
 }
 
-/// The whole application: every route, the body limit, problem+json for unknown routes.
+/// The whole application: every route, the body limit and deadline, the per-address request
+/// rate, problem+json for unknown routes.
 pub fn router(state: AppState) -> Router {
+    let rate_layer = limits::request_rate_layer(&state.limits, state.shutdown.clone());
+    let body_timeout = state.limits.body_read_timeout;
     let (router, spec) = api().split_for_parts();
     let spec_json = spec.to_pretty_json().unwrap_or_default();
     router
@@ -99,6 +106,11 @@ pub fn router(state: AppState) -> Router {
         .fallback(|uri: Uri| async move { ApiError::RouteNotFound(uri.path().to_string()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+        .layer(axum::middleware::from_fn(move |req, next| {
+            limits::read_body_in_time(body_timeout, req, next)
+        }))
+        // The rate is checked first: a client over it costs no body read.
+        .layer(tower::util::option_layer(rate_layer))
         // A bug must not drop the connection without an answer: a panic becomes a 500
         // problem (its detail logged, never shown) and the server goes on.
         .layer(CatchPanicLayer::custom(panic_problem))

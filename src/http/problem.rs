@@ -57,6 +57,22 @@ pub enum ApiError {
         /// The extension members.
         fields: Value,
     },
+    /// 408 `request_timeout`: the request did not arrive in time.
+    #[error("{0}")]
+    RequestTimeout(String),
+    /// 429 `rate_limited`, with `Retry-After`: too many requests or messages; nothing was
+    /// applied.
+    #[error("{detail}")]
+    RateLimited {
+        /// A sentence for people.
+        detail: String,
+        /// Seconds to wait before the next try.
+        retry_after: u64,
+    },
+    /// 429 `too_many_games`, with `Retry-After`: this client has as many running games as it
+    /// may have; end one first.
+    #[error("{0}")]
+    TooManyGames(String),
     /// 503 `store_unavailable`, with `Retry-After`: nothing was applied.
     #[error("the store cannot write right now, so nothing was applied; retry the same request")]
     StoreUnavailable,
@@ -81,6 +97,10 @@ impl ApiError {
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::IllegalMove { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::RequestTimeout(_) => StatusCode::REQUEST_TIMEOUT,
+            ApiError::RateLimited { .. } | ApiError::TooManyGames(_) => {
+                StatusCode::TOO_MANY_REQUESTS
+            }
             ApiError::StoreUnavailable => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
@@ -102,6 +122,9 @@ impl ApiError {
             ApiError::PayloadTooLarge(_) => "payload_too_large",
             ApiError::UnsupportedMediaType(_) => "unsupported_media_type",
             ApiError::IllegalMove { .. } => "illegal_move",
+            ApiError::RequestTimeout(_) => "request_timeout",
+            ApiError::RateLimited { .. } => "rate_limited",
+            ApiError::TooManyGames(_) => "too_many_games",
             ApiError::StoreUnavailable => "store_unavailable",
             ApiError::Internal(_) => "internal",
         }
@@ -122,8 +145,23 @@ impl ApiError {
             ApiError::PayloadTooLarge(_) => "The request is too large",
             ApiError::UnsupportedMediaType(_) => "Unsupported media type",
             ApiError::IllegalMove { .. } => "Illegal move",
+            ApiError::RequestTimeout(_) => "The request took too long",
+            ApiError::RateLimited { .. } => "Too many requests",
+            ApiError::TooManyGames(_) => "Too many running games",
             ApiError::StoreUnavailable => "The store is unavailable",
             ApiError::Internal(_) => "Internal error",
+        }
+    }
+
+    /// Seconds a client should wait before retrying, where the problem says so.
+    pub fn retry_after(&self) -> Option<u64> {
+        match self {
+            ApiError::StoreUnavailable => Some(1),
+            ApiError::RateLimited { retry_after, .. } => Some(*retry_after),
+            // A running game ends only when its client plays it out: a minute is a guess,
+            // not a promise.
+            ApiError::TooManyGames(_) => Some(60),
+            _ => None,
         }
     }
 
@@ -141,6 +179,9 @@ impl ApiError {
         match self {
             ApiError::SeqMismatch { expected_seq, .. } => {
                 body.insert("expected_seq".into(), json!(expected_seq));
+            }
+            ApiError::RateLimited { retry_after, .. } => {
+                body.insert("retry_after".into(), json!(retry_after));
             }
             ApiError::IllegalMove {
                 fields: Value::Object(f),
@@ -169,8 +210,8 @@ impl IntoResponse for ApiError {
             header::CONTENT_TYPE,
             HeaderValue::from_static("application/problem+json"),
         );
-        if matches!(self, ApiError::StoreUnavailable) {
-            headers.insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
+        if let Some(seconds) = self.retry_after() {
+            headers.insert(header::RETRY_AFTER, HeaderValue::from(seconds));
         }
         response
     }

@@ -66,8 +66,26 @@ pub(super) async fn game_socket(
         }))
 }
 
+/// A socket's message rate limiter.
+type MessageRate = governor::DefaultDirectRateLimiter;
+
+fn message_rate(limits: &super::limits::Limits) -> Option<MessageRate> {
+    let per_second = std::num::NonZeroU32::new(limits.ws_messages_per_second)?;
+    let burst = std::num::NonZeroU32::new(limits.ws_message_burst).unwrap_or(per_second);
+    Some(governor::RateLimiter::direct(
+        governor::Quota::per_second(per_second).allow_burst(burst),
+    ))
+}
+
 async fn serve_socket(state: AppState, id: String, token: String, mut socket: WebSocket) {
+    let rate = message_rate(&state.limits);
+    let idle = state.limits.ws_idle_timeout;
+    // Half the idle time without a message brings a Ping; the whole of it, silence included
+    // after the Ping, closes the socket.
+    let mut last_heard = tokio::time::Instant::now();
+    let mut pinged = false;
     loop {
+        let wake = last_heard + if pinged { idle } else { idle / 2 };
         let message = tokio::select! {
             m = socket.recv() => m,
             () = state.shutdown.cancelled() => {
@@ -77,17 +95,58 @@ async fn serve_socket(state: AppState, id: String, token: String, mut socket: We
                 }))).await;
                 return;
             }
+            () = tokio::time::sleep_until(wake) => {
+                if pinged {
+                    let _ = socket.send(Message::Close(Some(CloseFrame {
+                        code: axum::extract::ws::close_code::POLICY,
+                        reason: format!("idle for {} s", idle.as_secs_f64()).into(),
+                    }))).await;
+                    return;
+                }
+                pinged = true;
+                if socket.send(Message::Ping(Default::default())).await.is_err() {
+                    return;
+                }
+                continue;
+            }
         };
         let Some(Ok(message)) = message else {
             return;
         };
+        last_heard = tokio::time::Instant::now();
+        pinged = false;
+        if let Message::Close(_) = message {
+            return;
+        }
+        if let Message::Ping(_) | Message::Pong(_) = message {
+            continue;
+        }
+        if let Some(Err(not_until)) = rate.as_ref().map(|r| r.check()) {
+            use governor::clock::{Clock, DefaultClock};
+            let wait = not_until.wait_time_from(DefaultClock::default().now());
+            let retry_after = super::limits::retry_after_secs(wait);
+            let refused = error_frame(&ApiError::RateLimited {
+                detail: format!(
+                    "this socket sends more than {} messages per second; nothing was applied, \
+                     wait {retry_after} s",
+                    state.limits.ws_messages_per_second
+                ),
+                retry_after,
+            });
+            if socket
+                .send(Message::Text(refused.to_string().into()))
+                .await
+                .is_err()
+            {
+                return;
+            }
+            continue;
+        }
         let reply = match message {
             Message::Text(text) => answer(&state, &id, &token, text.as_str()).await,
-            Message::Binary(_) => error_frame(&ApiError::UnsupportedMediaType(
+            _ => error_frame(&ApiError::UnsupportedMediaType(
                 "frames must be text frames holding JSON".into(),
             )),
-            Message::Close(_) => return,
-            Message::Ping(_) | Message::Pong(_) => continue,
         };
         if socket
             .send(Message::Text(reply.to_string().into()))

@@ -7,11 +7,12 @@
 
 use crate::game::adversary::SetupError;
 use crate::game::engine::{Game, GameSpec, GameStatus};
-use crate::store::{Ending, GameRecord, MoveRecord, Store, StoreError};
+use crate::store::{Ending, FaultSwitch, GameRecord, MoveRecord, Store, StoreError};
 use rand::RngCore;
 use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
+use std::net::IpAddr;
 use std::sync::{Arc, Mutex};
 use subtle::ConstantTimeEq;
 
@@ -73,6 +74,42 @@ pub struct LiveGame {
     token_hash: [u8; 32],
     /// The last accepted request (`seq`, moves) and its reply.
     last: Option<(u64, Value, MoveReply)>,
+    /// The creating client's claim on one of its running games, given back when this game
+    /// leaves memory (it ended, or a store failure evicted it).
+    _slot: Option<ClientSlot>,
+}
+
+/// Running games per client address, shared by the registry and its [`ClientSlot`]s.
+type ClientCounts = Arc<Mutex<HashMap<IpAddr, usize>>>;
+
+/// One running game counted against a client address; dropping it gives the place back.
+#[derive(Debug)]
+pub struct ClientSlot {
+    ip: IpAddr,
+    counts: ClientCounts,
+}
+
+impl Drop for ClientSlot {
+    fn drop(&mut self) {
+        let mut counts = self.counts.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(n) = counts.get_mut(&self.ip) {
+            *n -= 1;
+            if *n == 0 {
+                counts.remove(&self.ip);
+            }
+        }
+    }
+}
+
+/// A client already has as many running games as it may.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "this address already has {limit} running games, the most it may have; finish one (or let \
+     it reach its step limit) before creating another"
+)]
+pub struct TooManyGames {
+    /// The limit.
+    pub limit: usize,
 }
 
 impl LiveGame {
@@ -87,6 +124,12 @@ impl LiveGame {
 pub struct LiveGames {
     store: Store,
     games: Mutex<HashMap<String, Arc<tokio::sync::Mutex<LiveGame>>>>,
+    /// Running games per client address (see [`LiveGames::claim_slot`]).
+    client_games: ClientCounts,
+    /// The most running games one address may have; 0: no limit.
+    games_per_client: usize,
+    /// Makes writes fail on demand, in tests.
+    faults: Option<FaultSwitch>,
 }
 
 /// A new game as the creation reply shows it.
@@ -116,7 +159,44 @@ impl LiveGames {
         LiveGames {
             store,
             games: Mutex::new(HashMap::new()),
+            client_games: ClientCounts::default(),
+            games_per_client: 0,
+            faults: None,
         }
+    }
+
+    /// The registry allowing each client address at most `limit` running games (0: any).
+    pub fn with_games_per_client(mut self, limit: usize) -> LiveGames {
+        self.games_per_client = limit;
+        self
+    }
+
+    /// The registry with its writes failing whenever `faults` says so.
+    pub fn with_faults(mut self, faults: Option<FaultSwitch>) -> LiveGames {
+        self.faults = faults;
+        self
+    }
+
+    fn check_faults(&self) -> Result<(), StoreError> {
+        self.faults.as_ref().map_or(Ok(()), FaultSwitch::check)
+    }
+
+    /// Claims a place for one more running game of the client at `ip`, for
+    /// [`LiveGames::create_owned`]; `Ok(None)` when there is no limit or no address.
+    pub fn claim_slot(&self, ip: Option<IpAddr>) -> Result<Option<ClientSlot>, TooManyGames> {
+        let (Some(ip), limit @ 1..) = (ip, self.games_per_client) else {
+            return Ok(None);
+        };
+        let mut counts = self.client_games.lock().unwrap_or_else(|e| e.into_inner());
+        let n = counts.entry(ip).or_insert(0);
+        if *n >= limit {
+            return Err(TooManyGames { limit });
+        }
+        *n += 1;
+        Ok(Some(ClientSlot {
+            ip,
+            counts: self.client_games.clone(),
+        }))
     }
 
     /// The store behind the registry.
@@ -127,6 +207,20 @@ impl LiveGames {
     /// Creates a game, records it, and returns its first observation and token.
     pub async fn create(
         &self,
+        adversary: String,
+        params: Value,
+        seed: Option<u64>,
+        max_steps: Option<u64>,
+        player: Option<String>,
+    ) -> Result<Created, CreateError> {
+        self.create_owned(None, adversary, params, seed, max_steps, player)
+            .await
+    }
+
+    /// [`LiveGames::create`], the game holding `slot` while it runs.
+    pub async fn create_owned(
+        &self,
+        slot: Option<ClientSlot>,
         adversary: String,
         params: Value,
         seed: Option<u64>,
@@ -152,6 +246,7 @@ impl LiveGames {
         let result = (status != GameStatus::Running)
             .then(|| game.result())
             .flatten();
+        self.check_faults()?;
         self.store
             .create_game(&GameRecord {
                 id: id.clone(),
@@ -181,7 +276,12 @@ impl LiveGames {
             result: result.map(Arc::new),
             token_hash,
             last: None,
+            // A game that ended at once holds no place.
+            _slot: slot.filter(|_| status == GameStatus::Running),
         };
+        if status != GameStatus::Running {
+            return Ok(created);
+        }
         self.lock_map()
             .insert(id, Arc::new(tokio::sync::Mutex::new(live)));
         Ok(created)
@@ -279,7 +379,11 @@ impl LiveGames {
             status,
             result: r.clone(),
         });
-        if let Err(e) = self.store.append_move(id, &record, ending.as_ref()).await {
+        let appended = match self.check_faults() {
+            Ok(()) => self.store.append_move(id, &record, ending.as_ref()).await,
+            Err(e) => Err(e),
+        };
+        if let Err(e) = appended {
             // The game in memory is ahead of the store: drop it, so the next request rebuilds
             // it from what was acknowledged.
             drop(live);
@@ -364,6 +468,7 @@ pub fn replay(record: GameRecord, moves: &[MoveRecord]) -> Result<LiveGame, Stor
         result: None,
         token_hash: record.token_hash,
         last: None,
+        _slot: None,
     };
     for (i, m) in moves.iter().enumerate() {
         if m.seq != i as u64 {

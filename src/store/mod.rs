@@ -73,12 +73,42 @@ pub enum StoreError {
     /// The operation is not available on this backend.
     #[error("{0}")]
     Unsupported(&'static str),
+    /// A [`FaultSwitch`] refused the write (tests of store failures).
+    #[error("storage failed: {0}")]
+    Injected(&'static str),
     /// The URL names no supported database.
     #[error(
         "unsupported database URL {0:?}: use sqlite://PATH (add ?mode=rwc to create it) or \
          postgres://USER:PASSWORD@HOST/DATABASE"
     )]
     UnsupportedUrl(String),
+}
+
+/// A switch that makes the server's store writes fail on demand, for tests that a failing
+/// store loses nothing and changes no game. A server has one only if its `Config` names one;
+/// without it no write looks at it.
+#[derive(Clone, Debug, Default)]
+pub struct FaultSwitch(std::sync::Arc<std::sync::atomic::AtomicBool>);
+
+impl FaultSwitch {
+    /// A switch that lets writes through.
+    pub fn new() -> FaultSwitch {
+        FaultSwitch::default()
+    }
+
+    /// From now on, writes fail (`true`) or go through (`false`).
+    pub fn fail_writes(&self, fail: bool) {
+        self.0.store(fail, std::sync::atomic::Ordering::SeqCst);
+    }
+
+    /// `Err` while writes are made to fail.
+    pub fn check(&self) -> Result<(), StoreError> {
+        if self.0.load(std::sync::atomic::Ordering::SeqCst) {
+            Err(StoreError::Injected("the fault switch refuses writes"))
+        } else {
+            Ok(())
+        }
+    }
 }
 
 /// The store the server uses.

@@ -38,13 +38,29 @@ impl TestApp {
 
     /// A server on the database at `database_url` (any URL `Store::open` takes).
     pub async fn start_with_url(database_url: String) -> TestApp {
+        TestApp::start_with(lowerbound::Config::new(database_url)).await
+    }
+
+    /// A server on a fresh temporary SQLite file with these limits.
+    pub async fn start_with_limits(limits: lowerbound::Limits) -> TestApp {
+        let dir = tempfile::tempdir().expect("a temporary directory");
+        let url = format!("sqlite://{}?mode=rwc", dir.path().join("test.db").display());
+        let mut app = TestApp::start_with(lowerbound::Config {
+            limits,
+            ..lowerbound::Config::new(url)
+        })
+        .await;
+        app._dir = Some(dir);
+        app
+    }
+
+    /// A server with this configuration.
+    pub async fn start_with(config: lowerbound::Config) -> TestApp {
+        let database_url = config.database_url.clone();
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let addr = listener.local_addr().unwrap();
         let (stop, stopped) = oneshot::channel::<()>();
         let (ready_tx, ready_rx) = oneshot::channel::<()>();
-        let config = lowerbound::Config {
-            database_url: database_url.clone(),
-        };
         let task = tokio::spawn(async move {
             lowerbound::run_with_ready(
                 config,

@@ -1,0 +1,249 @@
+//! What the server allows one client: request rate, live games, WebSocket message rate, and
+//! how long it may take to send a request. Every limit answers with a problem, never a 5xx.
+
+use super::problem::ApiError;
+use axum::body::{Body, Bytes, HttpBody};
+use axum::extract::{ConnectInfo, Request};
+use axum::http::Extensions;
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::time::Duration;
+use tower_governor::GovernorError;
+use tower_governor::governor::GovernorConfigBuilder;
+use tower_governor::key_extractor::KeyExtractor;
+
+/// The limits a server enforces per client. A count or rate of `0` switches that limit off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// HTTP requests per second one IP address may send, on average.
+    pub requests_per_second: u32,
+    /// How many requests one IP address may send at once before the rate applies.
+    pub request_burst: u32,
+    /// Running games one IP address may have created and not yet ended.
+    pub live_games_per_client: usize,
+    /// WebSocket messages per second one socket may send, on average.
+    pub ws_messages_per_second: u32,
+    /// How many WebSocket messages may come at once before the rate applies.
+    pub ws_message_burst: u32,
+    /// The time a client has to send a request's headers (and to start the next request on
+    /// a kept-alive connection).
+    pub header_read_timeout: Duration,
+    /// The time a client has to send a request's whole body.
+    pub body_read_timeout: Duration,
+    /// A WebSocket that sends nothing (not even a Pong to the server's Ping) for this long is
+    /// closed.
+    pub ws_idle_timeout: Duration,
+}
+
+impl Default for Limits {
+    /// Generous limits: far above what a strategy playing at full speed over loopback sends,
+    /// low enough that one client cannot take the server for itself.
+    fn default() -> Limits {
+        Limits {
+            requests_per_second: 1000,
+            request_burst: 2000,
+            live_games_per_client: 1000,
+            ws_messages_per_second: 1000,
+            ws_message_burst: 2000,
+            header_read_timeout: Duration::from_secs(10),
+            body_read_timeout: Duration::from_secs(10),
+            ws_idle_timeout: Duration::from_secs(300),
+        }
+    }
+}
+
+/// The `serve` flags that set the [`Limits`] (each also an environment variable).
+#[derive(Clone, Debug, clap::Args)]
+pub struct LimitArgs {
+    /// HTTP requests per second one IP address may send on average (0: no limit).
+    #[arg(long, env = "LOWERBOUND_REQUESTS_PER_SECOND", default_value_t = Limits::default().requests_per_second)]
+    pub requests_per_second: u32,
+    /// Requests one IP address may send at once before the rate applies.
+    #[arg(long, env = "LOWERBOUND_REQUEST_BURST", default_value_t = Limits::default().request_burst)]
+    pub request_burst: u32,
+    /// Running games one IP address may have (0: no limit).
+    #[arg(long, env = "LOWERBOUND_LIVE_GAMES_PER_CLIENT", default_value_t = Limits::default().live_games_per_client)]
+    pub live_games_per_client: usize,
+    /// WebSocket messages per second one socket may send on average (0: no limit).
+    #[arg(long, env = "LOWERBOUND_WS_MESSAGES_PER_SECOND", default_value_t = Limits::default().ws_messages_per_second)]
+    pub ws_messages_per_second: u32,
+    /// WebSocket messages one socket may send at once before the rate applies.
+    #[arg(long, env = "LOWERBOUND_WS_MESSAGE_BURST", default_value_t = Limits::default().ws_message_burst)]
+    pub ws_message_burst: u32,
+    /// Seconds a client has to send a request's headers.
+    #[arg(long, env = "LOWERBOUND_HEADER_READ_TIMEOUT", default_value_t = Limits::default().header_read_timeout.as_secs_f64(), value_parser = seconds)]
+    pub header_read_timeout: f64,
+    /// Seconds a client has to send a request's body.
+    #[arg(long, env = "LOWERBOUND_BODY_READ_TIMEOUT", default_value_t = Limits::default().body_read_timeout.as_secs_f64(), value_parser = seconds)]
+    pub body_read_timeout: f64,
+    /// Seconds a WebSocket may stay silent before it is closed.
+    #[arg(long, env = "LOWERBOUND_WS_IDLE_TIMEOUT", default_value_t = Limits::default().ws_idle_timeout.as_secs_f64(), value_parser = seconds)]
+    pub ws_idle_timeout: f64,
+}
+
+/// A positive number of seconds, at most a day.
+fn seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s > 0.0 && s <= 86_400.0 => Ok(s),
+        _ => Err(format!("{text:?} is not a number of seconds in (0, 86400]")),
+    }
+}
+
+impl LimitArgs {
+    /// The limits these flags set.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            requests_per_second: self.requests_per_second,
+            request_burst: self.request_burst,
+            live_games_per_client: self.live_games_per_client,
+            ws_messages_per_second: self.ws_messages_per_second,
+            ws_message_burst: self.ws_message_burst,
+            header_read_timeout: Duration::from_secs_f64(self.header_read_timeout),
+            body_read_timeout: Duration::from_secs_f64(self.body_read_timeout),
+            ws_idle_timeout: Duration::from_secs_f64(self.ws_idle_timeout),
+        }
+    }
+}
+
+/// The client's IP address, as the accept loop recorded it; `None` for a request that did
+/// not come over a socket (an in-process call).
+pub fn client_ip(extensions: &Extensions) -> Option<IpAddr> {
+    extensions
+        .get::<ConnectInfo<SocketAddr>>()
+        .map(|ConnectInfo(addr)| addr.ip())
+}
+
+/// Rate limits by the peer's IP address; requests without one share one bucket.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct ClientIpKey;
+
+impl KeyExtractor for ClientIpKey {
+    type Key = IpAddr;
+
+    fn extract<T>(&self, req: &axum::http::Request<T>) -> Result<IpAddr, GovernorError> {
+        Ok(client_ip(req.extensions()).unwrap_or(IpAddr::V4(Ipv4Addr::UNSPECIFIED)))
+    }
+}
+
+/// Seconds to wait, rounded up, at least 1 (what `Retry-After` says).
+pub(super) fn retry_after_secs(wait: Duration) -> u64 {
+    wait.as_secs() + u64::from(wait.subsec_nanos() > 0).max(u64::from(wait.is_zero()))
+}
+
+/// The per-IP request rate layer, or `None` when the limit is off.
+pub(super) fn request_rate_layer(
+    limits: &Limits,
+    shutdown: tokio_util::sync::CancellationToken,
+) -> Option<
+    tower_governor::GovernorLayer<
+        ClientIpKey,
+        governor::middleware::NoOpMiddleware<governor::clock::QuantaInstant>,
+        Body,
+    >,
+> {
+    if limits.requests_per_second == 0 {
+        return None;
+    }
+    let period = Duration::from_nanos(1_000_000_000 / u64::from(limits.requests_per_second));
+    let config = GovernorConfigBuilder::default()
+        .key_extractor(ClientIpKey)
+        .period(period.max(Duration::from_nanos(1)))
+        .burst_size(limits.request_burst.max(1))
+        .finish()?;
+    // The limiter keeps a cell per address it has seen: forget the idle ones now and then,
+    // so a server running for weeks does not grow with every address that ever called.
+    let limiter = std::sync::Arc::downgrade(config.limiter());
+    tokio::spawn(async move {
+        loop {
+            tokio::select! {
+                () = tokio::time::sleep(Duration::from_secs(60)) => {}
+                () = shutdown.cancelled() => return,
+            }
+            match limiter.upgrade() {
+                Some(l) => l.retain_recent(),
+                None => return,
+            }
+        }
+    });
+    let rate = limits.requests_per_second;
+    Some(
+        tower_governor::GovernorLayer::new(config).error_handler(move |e| match e {
+            GovernorError::TooManyRequests { wait_time, .. } => ApiError::RateLimited {
+                detail: format!(
+                    "this address sends more than {rate} requests per second; wait {} s",
+                    wait_time.max(1)
+                ),
+                retry_after: wait_time.max(1),
+            }
+            .into_response(),
+            other => ApiError::Internal(other.to_string()).into_response(),
+        }),
+    )
+}
+
+/// Reads the whole request body within `limits.body_read_timeout` (and at most
+/// [`super::MAX_BODY_BYTES`]) before the handler runs, so a client dripping its body byte by
+/// byte is cut off: the per-chunk timeouts of the usual layers never fire on a steady drip.
+pub(super) async fn read_body_in_time(timeout: Duration, req: Request, next: Next) -> Response {
+    let (parts, mut body) = req.into_parts();
+    if body.is_end_stream() {
+        return next.run(Request::from_parts(parts, body)).await;
+    }
+    let read = async {
+        let mut buf = Vec::new();
+        while let Some(frame) =
+            std::future::poll_fn(|cx| std::pin::Pin::new(&mut body).poll_frame(cx)).await
+        {
+            let frame = frame
+                .map_err(|e| ApiError::Validation(format!("the body could not be read: {e}")))?;
+            if let Ok(data) = frame.into_data() {
+                if buf.len() + data.len() > super::MAX_BODY_BYTES {
+                    return Err(ApiError::PayloadTooLarge(format!(
+                        "the body is larger than the server accepts ({} bytes at most)",
+                        super::MAX_BODY_BYTES
+                    )));
+                }
+                buf.extend_from_slice(&data);
+            }
+        }
+        Ok(Bytes::from(buf))
+    };
+    match tokio::time::timeout(timeout, read).await {
+        Ok(Ok(bytes)) => {
+            next.run(Request::from_parts(parts, Body::from(bytes)))
+                .await
+        }
+        Ok(Err(problem)) => close_after(problem.into_response()),
+        Err(_) => close_after(
+            ApiError::RequestTimeout(format!(
+                "the body did not arrive within {} s",
+                timeout.as_secs_f64()
+            ))
+            .into_response(),
+        ),
+    }
+}
+
+/// The connection is closed after this answer: the rest of the body is not worth reading.
+fn close_after(mut response: Response) -> Response {
+    response.headers_mut().insert(
+        axum::http::header::CONNECTION,
+        axum::http::HeaderValue::from_static("close"),
+    );
+    response
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn retry_after_rounds_up_to_whole_seconds() {
+        assert_eq!(retry_after_secs(Duration::ZERO), 1);
+        assert_eq!(retry_after_secs(Duration::from_millis(1)), 1);
+        assert_eq!(retry_after_secs(Duration::from_secs(1)), 1);
+        assert_eq!(retry_after_secs(Duration::from_millis(1001)), 2);
+        assert_eq!(retry_after_secs(Duration::from_secs(7)), 7);
+    }
+}
