@@ -40,7 +40,7 @@ pub(super) async fn game_socket(
     State(state): State<AppState>,
     Path(id): Path<String>,
     Query(query): Query<SocketQuery>,
-    upgrade: WebSocketUpgrade,
+    upgrade: Result<WebSocketUpgrade, axum::extract::ws::rejection::WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     // Check the game and the token before upgrading, so a bad request gets an HTTP problem.
     let handle = state
@@ -57,6 +57,12 @@ pub(super) async fn game_socket(
             "the token is not this game's".into(),
         ));
     }
+    let upgrade = upgrade.map_err(|rejection| {
+        ApiError::Validation(format!(
+            "this route is a WebSocket: open it with a GET carrying `Connection: upgrade` and \
+             `Upgrade: websocket` ({rejection})"
+        ))
+    })?;
     Ok(upgrade
         .max_message_size(MAX_WS_MESSAGE_BYTES)
         .max_frame_size(MAX_WS_MESSAGE_BYTES)
