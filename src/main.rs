@@ -41,6 +41,9 @@ enum Command {
     /// Play the bundled strategies (or a program) against the adversaries at small sizes and
     /// check every result against the theory.
     Smoke(lowerbound::client::smoke::SmokeArgs),
+    /// Soak a server on loopback: many concurrent clients play the bundled strategies for a
+    /// bounded time; reports errors (exits non-zero on any), latency and the server's memory.
+    Soak(lowerbound::client::soak::SoakArgs),
     /// Certify an adversary: re-derive the ratio it forces and check it against its bound
     /// (exits non-zero unless they agree).
     Certify {
@@ -129,6 +132,7 @@ async fn run_async(command: Command) -> ExitCode {
         },
         Command::Bridge(args) => lowerbound::client::bridge::run(&args).await,
         Command::Smoke(args) => lowerbound::client::smoke::run(&args).await,
+        Command::Soak(args) => lowerbound::client::soak::run(&args).await,
         Command::Render {
             game_id,
             server,

@@ -7,6 +7,7 @@
 
 pub mod bridge;
 pub mod smoke;
+pub mod soak;
 pub mod tournament;
 
 use crate::game::grid::{Cell, Knowledge, Reveal};
