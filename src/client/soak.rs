@@ -128,7 +128,12 @@ async fn soak(args: &SoakArgs) -> Result<bool, Box<dyn std::error::Error + Send 
         .arg(args.header_read_timeout.to_string())
         // All clients share one address: the per-address rates (tests/limits.rs checks them)
         // would measure themselves here instead of the server.
-        .args(["--requests-per-second", "0", "--ws-messages-per-second", "0"])
+        .args([
+            "--requests-per-second",
+            "0",
+            "--ws-messages-per-second",
+            "0",
+        ])
         .stdout(std::process::Stdio::piped())
         .kill_on_drop(true)
         .spawn()?;
