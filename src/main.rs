@@ -30,6 +30,8 @@ enum Command {
             default_value = "sqlite://lowerbound.db?mode=rwc"
         )]
         database_url: String,
+        #[command(flatten)]
+        limits: lowerbound::http::limits::LimitArgs,
     },
     /// Play a reference strategy against an adversary on a server and print the result.
     Play(lowerbound::client::PlayArgs),
@@ -39,6 +41,9 @@ enum Command {
     /// Play the bundled strategies (or a program) against the adversaries at small sizes and
     /// check every result against the theory.
     Smoke(lowerbound::client::smoke::SmokeArgs),
+    /// Soak a server on loopback: many concurrent clients play the bundled strategies for a
+    /// bounded time; reports errors (exits non-zero on any), latency and the server's memory.
+    Soak(lowerbound::client::soak::SoakArgs),
     /// Certify an adversary: re-derive the ratio it forces and check it against its bound
     /// (exits non-zero unless they agree).
     Certify {
@@ -121,7 +126,8 @@ async fn run_async(command: Command) -> ExitCode {
         Command::Serve {
             listen,
             database_url,
-        } => serve(listen, database_url).await,
+            limits,
+        } => serve(listen, database_url, limits.limits()).await,
         Command::Play(args) => match lowerbound::client::play(&args).await {
             Ok(code) => code,
             Err(e) => {
@@ -131,6 +137,7 @@ async fn run_async(command: Command) -> ExitCode {
         },
         Command::Bridge(args) => lowerbound::client::bridge::run(&args).await,
         Command::Smoke(args) => lowerbound::client::smoke::run(&args).await,
+        Command::Soak(args) => lowerbound::client::soak::run(&args).await,
         Command::Render {
             game_id,
             tournament,
@@ -227,7 +234,7 @@ async fn render(
     }
 }
 
-async fn serve(listen: SocketAddr, database_url: String) -> ExitCode {
+async fn serve(listen: SocketAddr, database_url: String, limits: lowerbound::Limits) -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
@@ -243,7 +250,10 @@ async fn serve(listen: SocketAddr, database_url: String) -> ExitCode {
         }
     };
     let addr = listener.local_addr().map_or(listen, |a| a);
-    let config = lowerbound::Config { database_url };
+    let config = lowerbound::Config {
+        limits,
+        ..lowerbound::Config::new(database_url)
+    };
     // Print the address only once the store is open and the server accepts connections.
     let ready = move || {
         use std::io::Write;
