@@ -134,6 +134,16 @@ async fn trivial(body: Bytes) -> axum::response::Response {
         .into_response()
 }
 
+/// The server's limits with every per-client rate and count off (timeouts as by default).
+fn unlimited() -> lowerbound::http::limits::Limits {
+    lowerbound::http::limits::Limits {
+        requests_per_second: 0,
+        live_games_per_client: 0,
+        ws_messages_per_second: 0,
+        ..Default::default()
+    }
+}
+
 /// Starts the real application with the trivial route beside it (same server, same layers),
 /// on a store opened from `database_url`.
 async fn start_server(database_url: &str) -> (SocketAddr, Arc<LiveGames>, CancellationToken) {
@@ -146,6 +156,9 @@ async fn start_server(database_url: &str) -> (SocketAddr, Arc<LiveGames>, Cancel
         shutdown: shutdown.clone(),
         sockets: TaskTracker::new(),
         tournaments,
+        // The ceiling and the game routes are measured without per-client limits: the load
+        // comes from one address on purpose.
+        limits: unlimited(),
     };
     let ceiling = Router::new()
         .route("/bench/trivial", axum::routing::post(trivial))
@@ -156,10 +169,11 @@ async fn start_server(database_url: &str) -> (SocketAddr, Arc<LiveGames>, Cancel
     let addr = listener.local_addr().unwrap();
     let stop = shutdown.clone();
     tokio::spawn(async move {
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move { stop.cancelled().await })
-            .await
-            .unwrap();
+        lowerbound::http::serve::serve(listener, app, &unlimited(), async move {
+            stop.cancelled().await
+        })
+        .await
+        .unwrap();
     });
     (addr, live, shutdown)
 }
