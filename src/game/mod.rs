@@ -10,6 +10,7 @@ pub mod grid;
 pub mod line;
 pub mod offline;
 pub mod ratio;
+pub mod search;
 
 use serde::{Deserialize, Serialize};
 

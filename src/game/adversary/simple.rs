@@ -12,6 +12,7 @@
 //! inserts its few cells once), and the open block is tracked by its start, orientation and
 //! the furthest path cell reached, so nothing is ever rescanned.
 
+pub mod decisions;
 pub mod tree;
 
 use crate::game::grid::{Cell, CellSet, Decision, GridAdversary, RobotState};

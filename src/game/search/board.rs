@@ -1,0 +1,307 @@
+//! The box of the block game as 64-bit boards: cell `r * cols + c` is bit `r * cols + c`
+//! (row 0 is the start's row, rows grow to the south, columns to the east).
+
+/// A mask of box cells.
+pub type Mask = u64;
+
+/// The bit of cell `i`.
+#[inline]
+pub const fn bit(i: u32) -> Mask {
+    1u64 << i
+}
+
+/// Distance value of a cell a BFS did not reach.
+pub const UNREACHED: u8 = u8::MAX;
+
+/// An R x W box of at most 64 cells with the masks every predicate of the game needs.
+#[derive(Clone, Debug)]
+pub struct Board {
+    /// Rows (southwards).
+    pub rows: u32,
+    /// Columns (eastwards).
+    pub cols: u32,
+    /// `rows * cols`.
+    pub cells: u32,
+    full: Mask,
+    first_col: Mask,
+    last_col: Mask,
+    border: Mask,
+    black: Mask,
+    neighbours: [Mask; 64],
+    /// `exit_needs[x]`: the north and west neighbours of `x` (empty if `x` cannot be an exit).
+    exit_needs: [Mask; 64],
+    /// `exit_forbids[x]`: the cells that must not be free for `x` to be an exit.
+    exit_forbids: [Mask; 64],
+}
+
+impl Board {
+    /// The largest box side accepted (with at most 64 cells in all).
+    pub const MAX_SIDE: u32 = 32;
+
+    /// The `rows` x `cols` box, or why it is not acceptable.
+    pub fn new(rows: u32, cols: u32) -> Result<Board, String> {
+        if rows < 2 || cols < 2 || rows > Board::MAX_SIDE || cols > Board::MAX_SIDE {
+            return Err(format!(
+                "a box needs 2 to {} rows and columns, not {rows} x {cols}",
+                Board::MAX_SIDE
+            ));
+        }
+        let cells = rows * cols;
+        if cells > 64 {
+            return Err(format!(
+                "a box has at most 64 cells (one 64-bit board), not {rows} x {cols} = {cells}"
+            ));
+        }
+        let mut b = Board {
+            rows,
+            cols,
+            cells,
+            full: if cells == 64 { u64::MAX } else { bit(cells) - 1 },
+            first_col: 0,
+            last_col: 0,
+            border: 0,
+            black: 0,
+            neighbours: [0; 64],
+            exit_needs: [0; 64],
+            exit_forbids: [0; 64],
+        };
+        for r in 0..rows {
+            b.first_col |= bit(r * cols);
+            b.last_col |= bit(r * cols + cols - 1);
+            for c in 0..cols {
+                let i = r * cols + c;
+                if r == 0 || c == 0 || r == rows - 1 || c == cols - 1 {
+                    b.border |= bit(i);
+                }
+                if (r + c) % 2 == 0 {
+                    b.black |= bit(i);
+                }
+            }
+        }
+        for i in 0..cells {
+            b.neighbours[i as usize] = b.nb4(bit(i));
+        }
+        // The exit rule of the chained staircase (spec "Chaining blocks").
+        for rx in 1..rows {
+            for cx in 1..cols {
+                let x = rx * cols + cx;
+                let north = (rx - 1) * cols + cx;
+                let west = rx * cols + cx - 1;
+                b.exit_needs[x as usize] = bit(north) | bit(west);
+                let mut forbid = 0;
+                for r in 0..rows {
+                    for c in 0..cols {
+                        let y = r * cols + c;
+                        if y == x || y == north || y == west {
+                            continue;
+                        }
+                        if (r + 1 >= rx && c >= cx) || (r >= rx && c + 1 >= cx) {
+                            forbid |= bit(y);
+                        }
+                    }
+                }
+                b.exit_forbids[x as usize] = forbid;
+            }
+        }
+        Ok(b)
+    }
+
+    /// Every cell of the box.
+    #[inline]
+    pub fn full(&self) -> Mask {
+        self.full
+    }
+
+    /// The cells with `row + col` even (the start's colour).
+    #[inline]
+    pub fn black(&self) -> Mask {
+        self.black
+    }
+
+    /// The index of `(row, col)`.
+    #[inline]
+    pub fn index(&self, row: u32, col: u32) -> u32 {
+        row * self.cols + col
+    }
+
+    /// The `(row, col)` of cell `i`.
+    #[inline]
+    pub fn row_col(&self, i: u32) -> (u32, u32) {
+        (i / self.cols, i % self.cols)
+    }
+
+    /// The 4-neighbours of cell `i` inside the box.
+    #[inline]
+    pub fn neighbours(&self, i: u32) -> Mask {
+        self.neighbours[i as usize]
+    }
+
+    /// The 4-neighbourhood of a mask (without the mask itself, unless adjacent to itself).
+    #[inline]
+    pub fn nb4(&self, m: Mask) -> Mask {
+        let w = self.cols;
+        let n = m >> w;
+        let s = (m << w) & self.full;
+        let e = (m << 1) & !self.first_col & self.full;
+        let west = (m >> 1) & !self.last_col;
+        n | s | e | west
+    }
+
+    /// The mask and its 8-neighbourhood.
+    #[inline]
+    pub fn nb8(&self, m: Mask) -> Mask {
+        let h = m | ((m << 1) & !self.first_col & self.full) | ((m >> 1) & !self.last_col);
+        h | (h >> self.cols) | ((h << self.cols) & self.full)
+    }
+
+    /// Whether the connected cell set `p` has no hole: every box cell outside it is
+    /// 8-connected through cells outside it to the box border (everything outside the box is
+    /// blocked, so the border cells touch the outside).
+    pub fn is_simple(&self, p: Mask) -> bool {
+        let outside = self.full & !p;
+        let mut reach = outside & self.border;
+        loop {
+            let next = (reach | self.nb8(reach)) & outside;
+            if next == reach {
+                return reach == outside;
+            }
+            reach = next;
+        }
+    }
+
+    /// The first cell (in index order) that can serve as the block's exit in `p`.
+    pub fn exit_of(&self, p: Mask) -> Option<u32> {
+        let mut m = p;
+        while m != 0 {
+            let x = m.trailing_zeros();
+            m &= m - 1;
+            let needs = self.exit_needs[x as usize];
+            if needs != 0 && p & needs == needs && p & self.exit_forbids[x as usize] == 0 {
+                return Some(x);
+            }
+        }
+        None
+    }
+
+    /// Necessary conditions for a position with known-free cells `free` and known cells
+    /// `known` to end in a legal final polygon: no known-blocked cell is already cut off
+    /// (8-connectivity through cells not known free) from the border, and, if an exit is
+    /// required, some cell can still become one.
+    pub fn feasible(&self, free: Mask, known: Mask, need_exit: bool) -> bool {
+        let candidates = self.full & !free;
+        let mut reach = candidates & self.border;
+        loop {
+            let next = (reach | self.nb8(reach)) & candidates;
+            if next == reach {
+                break;
+            }
+            reach = next;
+        }
+        let blocked = known & !free & self.full;
+        if blocked & !reach != 0 {
+            return false;
+        }
+        if !need_exit {
+            return true;
+        }
+        let mut m = self.full & !blocked;
+        while m != 0 {
+            let x = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let needs = self.exit_needs[x];
+            if needs != 0 && needs & blocked == 0 && self.exit_forbids[x] & free == 0 {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Breadth-first distances from `from` through the cells of `within` (`from` included
+    /// regardless); [`UNREACHED`] elsewhere.
+    pub fn distances(&self, within: Mask, from: u32) -> [u8; 64] {
+        let mut d = [UNREACHED; 64];
+        let mut frontier = bit(from);
+        let mut seen = frontier;
+        let mut k = 0u8;
+        while frontier != 0 {
+            let mut t = frontier;
+            while t != 0 {
+                d[t.trailing_zeros() as usize] = k;
+                t &= t - 1;
+            }
+            frontier = self.nb4(frontier) & within & !seen;
+            seen |= frontier;
+            k += 1;
+        }
+        d
+    }
+
+    /// Number of 4-connected components of `m`.
+    pub fn components(&self, mut m: Mask) -> u32 {
+        let mut n = 0;
+        while m != 0 {
+            let mut r = m & m.wrapping_neg();
+            loop {
+                let next = (r | self.nb4(r)) & m;
+                if next == r {
+                    break;
+                }
+                r = next;
+            }
+            m &= !r;
+            n += 1;
+        }
+        n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boxes_are_validated() {
+        assert!(Board::new(4, 5).is_ok());
+        assert!(Board::new(8, 8).is_ok());
+        assert!(Board::new(5, 13).unwrap_err().contains("64 cells"));
+        assert!(Board::new(1, 5).unwrap_err().contains("2 to 32"));
+    }
+
+    #[test]
+    fn neighbourhoods_stay_inside_the_box() {
+        let b = Board::new(3, 4).unwrap();
+        // Cell (0, 3), the north-east corner: west (0, 2) and south (1, 3) only.
+        assert_eq!(b.neighbours(3), bit(2) | bit(7));
+        // Cell (1, 0): north, south, east; nothing wraps to the previous row's end.
+        assert_eq!(b.neighbours(4), bit(0) | bit(8) | bit(5));
+        assert_eq!(b.components(bit(0) | bit(2) | bit(3)), 2);
+    }
+
+    #[test]
+    fn holes_and_exits() {
+        let b = Board::new(4, 5).unwrap();
+        let rows = |rs: &[&str]| -> Mask {
+            let mut m = 0;
+            for (r, row) in rs.iter().enumerate() {
+                for (c, ch) in row.chars().enumerate() {
+                    if ch != '#' {
+                        m |= bit(b.index(r as u32, c as u32));
+                    }
+                }
+            }
+            m
+        };
+        // The C16 block of the spec: simple, exit (2, 4).
+        let c16 = rows(&["S...#", ".....", "....x", "#..##"]);
+        assert!(b.is_simple(c16));
+        assert_eq!(b.exit_of(c16), Some(b.index(2, 4)));
+        // A ring around (1, 1) has a hole.
+        let ring = rows(&["...##", ".#.##", "...##", "#####"]);
+        assert!(!b.is_simple(ring));
+        // The full rectangle's exit is its south-east corner.
+        assert_eq!(b.exit_of(b.full()), Some(b.index(3, 4)));
+        // An L without a cell whose north and west are both free has no exit.
+        let l = rows(&["S....", ".####", ".####", ".####"]);
+        assert_eq!(b.exit_of(l), None);
+    }
+}

@@ -1,0 +1,480 @@
+//! The exact AND-OR search of the block game: can an adaptive adversary, confined to an
+//! R x W box, certify a ratio A/B against every robot? (`lowerbound search-adversary`.)
+//!
+//! The model (the same as the reference search's README, exact, no heuristic restriction of
+//! either player):
+//!
+//! - The robot starts on cell (0, 0) of the box (rows southwards, columns eastwards) and sees
+//!   (0, 1) and (1, 0) free; everything outside the box is blocked. Its first move is east (a
+//!   first move south is answered by the mirrored strategy in the W x R box).
+//! - A state is (F known free, V visited, robot cell p, steps s); the known cells are V and
+//!   their neighbours. A robot move chooses a seen-free unvisited cell f and walks there on a
+//!   shortest path through visited cells: any other walk reaches the same state with more
+//!   steps, and the adversary's winning condition is monotone in the steps.
+//! - The adversary answers a move by the status of every still-unknown box neighbour of f,
+//!   pruned only by necessary conditions ([`Board::feasible`]).
+//! - When every seen-free cell is visited the final polygon is P = F: it must be simple and,
+//!   unless `need_exit` is off, have an exit cell; the robot's value is s + dist(p, start) and
+//!   the adversary wins iff B * value >= A * OPT(P).
+//! - At any robot node the adversary may "commit P = F" (block every unknown cell from now
+//!   on); its value is s + the exact shortest completion. This is a line of the pure game, so
+//!   it only speeds the search up.
+//! - need(F, V, p), the least s with which the adversary wins, is memoised as an interval.
+//!
+//! Parallelism: the shallow levels of the AND-OR tree run their children on a rayon pool
+//! (the caller's), sharing one bounded memo; a sibling that settles its node cancels the
+//! others, and cancelled results are never stored.
+
+pub mod board;
+pub mod memo;
+pub mod strategy;
+pub mod tours;
+
+use board::{Board, Mask, bit};
+use memo::{Interval, Memo, OptCache};
+use rayon::prelude::*;
+use std::cell::RefCell;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use tours::{Tours, cheap_opt_bound};
+
+/// The question: does an adversary in the box certify `num/den`?
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// The box.
+    pub board: Board,
+    /// The ratio's numerator A.
+    pub num: u32,
+    /// The ratio's denominator B.
+    pub den: u32,
+    /// Whether the final polygon needs an exit cell (chainable blocks); off is the
+    /// final-block variant.
+    pub need_exit: bool,
+}
+
+impl Problem {
+    /// The problem, or why it is not acceptable (the ratio must be a fraction >= 1 with
+    /// numerator and denominator at most 100 000).
+    pub fn new(rows: u32, cols: u32, num: u32, den: u32, need_exit: bool) -> Result<Problem, String> {
+        let board = Board::new(rows, cols)?;
+        if den == 0 || num < den || num > 100_000 || den > 100_000 {
+            return Err(format!(
+                "the ratio must be A/B with 1 <= B <= A <= 100000, not {num}/{den}"
+            ));
+        }
+        Ok(Problem {
+            board,
+            num,
+            den,
+            need_exit,
+        })
+    }
+
+    /// The least robot value the adversary wins with against OPT `opt`: ceil(A opt / B).
+    pub fn value_needed(&self, opt: u32) -> i32 {
+        (u64::from(self.num) * u64::from(opt)).div_ceil(u64::from(self.den)) as i32
+    }
+}
+
+/// Counters of a search, read while it runs.
+#[derive(Debug, Default)]
+pub struct Counters {
+    /// Robot nodes expanded (not answered by the memo).
+    pub robot_nodes: AtomicU64,
+    /// Robot nodes answered by the memo.
+    pub memo_hits: AtomicU64,
+    /// Exact OPT computations (memo misses of the OPT cache).
+    pub opt_calls: AtomicU64,
+    /// Exact completions computed.
+    pub completions: AtomicU64,
+}
+
+/// A snapshot of [`Counters`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Stats {
+    /// Robot nodes expanded.
+    pub robot_nodes: u64,
+    /// Robot nodes answered by the memo.
+    pub memo_hits: u64,
+    /// Exact OPT computations.
+    pub opt_calls: u64,
+    /// Exact completions.
+    pub completions: u64,
+}
+
+/// The result of a node: settled, or abandoned because a sibling settled the parent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Outcome {
+    AdversaryWins,
+    RobotWins,
+    Cancelled,
+}
+
+/// A chain of cancellation flags: a node is cancelled when any ancestor group is.
+struct Cancel<'a> {
+    flag: AtomicBool,
+    parent: Option<&'a Cancel<'a>>,
+}
+
+impl Cancel<'_> {
+    fn is_set(&self) -> bool {
+        let mut c = Some(self);
+        while let Some(x) = c {
+            if x.flag.load(Ordering::Relaxed) {
+                return true;
+            }
+            c = x.parent;
+        }
+        false
+    }
+}
+
+/// What committing P = F is worth at a robot node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Commit {
+    /// P = F is not a legal final polygon (or its completion is too large to compute).
+    Illegal,
+    /// It cannot win with the steps given (exact need not computed).
+    Hopeless,
+    /// The adversary wins by committing iff s >= this.
+    Need(i32),
+}
+
+thread_local! {
+    static TOURS: RefCell<Option<Tours>> = const { RefCell::new(None) };
+}
+
+/// Runs `f` with this thread's scratch for the exact tours (never held across recursion).
+fn with_tours<R>(f: impl FnOnce(&mut Tours) -> R) -> R {
+    TOURS.with(|t| f(t.borrow_mut().get_or_insert_with(Tours::new)))
+}
+
+/// The search, with its shared memo and counters.
+pub struct Solver {
+    problem: Problem,
+    memo: Memo,
+    opts: OptCache,
+    counters: Counters,
+    parallel_depth: u32,
+}
+
+impl Solver {
+    /// A solver whose tables take about `memory_bytes`; `parallel` lets the shallow levels of
+    /// the tree fork onto the current rayon pool.
+    pub fn new(problem: Problem, memory_bytes: usize, parallel: bool) -> Solver {
+        Solver {
+            problem,
+            memo: Memo::with_bytes(memory_bytes / 8 * 7),
+            opts: OptCache::with_bytes(memory_bytes / 8),
+            counters: Counters::default(),
+            parallel_depth: if parallel { 12 } else { 0 },
+        }
+    }
+
+    /// The problem solved.
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// The live counters.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// A snapshot of the counters.
+    pub fn stats(&self) -> Stats {
+        let c = &self.counters;
+        Stats {
+            robot_nodes: c.robot_nodes.load(Ordering::Relaxed),
+            memo_hits: c.memo_hits.load(Ordering::Relaxed),
+            opt_calls: c.opt_calls.load(Ordering::Relaxed),
+            completions: c.completions.load(Ordering::Relaxed),
+        }
+    }
+
+    /// The root: the robot stood on (0, 0) seeing (0, 1) and (1, 0) free and stepped east.
+    pub fn root(&self) -> (Mask, Mask, Mask) {
+        let b = &self.problem.board;
+        let free = bit(0) | bit(1) | bit(b.cols);
+        let visited = bit(0) | bit(1);
+        let known = bit(0) | b.neighbours(0);
+        (free, visited, known)
+    }
+
+    /// Whether the adversary certifies the ratio in the box.
+    pub fn solve(&self) -> bool {
+        let (free, visited, known) = self.root();
+        let root = Cancel {
+            flag: AtomicBool::new(false),
+            parent: None,
+        };
+        let r = self.adversary(free, visited, known, 1, 1, 0, &root);
+        debug_assert_ne!(r, Outcome::Cancelled, "the root is never cancelled");
+        r == Outcome::AdversaryWins
+    }
+
+    /// OPT of `p`, cached.
+    pub fn opt(&self, p: Mask) -> u32 {
+        if let Some(o) = self.opts.get(p) {
+            return o;
+        }
+        self.counters.opt_calls.fetch_add(1, Ordering::Relaxed);
+        let o = with_tours(|t| t.opt(&self.problem.board, p));
+        self.opts.put(p, o);
+        o
+    }
+
+    /// The exact value of committing P = F at (F, V, p); with `steps`, may answer
+    /// [`Commit::Hopeless`] without computing OPT when a cheap bound shows it cannot win.
+    fn commit(&self, free: Mask, visited: Mask, at: u32, steps: Option<i32>) -> Commit {
+        let b = &self.problem.board;
+        if !b.is_simple(free) || (self.problem.need_exit && b.exit_of(free).is_none()) {
+            return Commit::Illegal;
+        }
+        self.counters.completions.fetch_add(1, Ordering::Relaxed);
+        let Some(mc) = with_tours(|t| t.completion(b, free, visited, at)) else {
+            return Commit::Illegal;
+        };
+        let mc = mc as i32;
+        if let Some(s) = steps
+            && self.problem.value_needed(cheap_opt_bound(b, free)) - mc > s
+        {
+            return Commit::Hopeless;
+        }
+        Commit::Need(self.problem.value_needed(self.opt(free)) - mc)
+    }
+
+    /// The exact need of committing at (F, V, p), if the commit is legal.
+    pub fn commit_need(&self, free: Mask, visited: Mask, at: u32) -> Option<i32> {
+        match self.commit(free, visited, at, None) {
+            Commit::Need(c) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// The robot's moves from `at`: every seen-free unvisited cell with its distance through
+    /// visited cells, nearest first.
+    fn moves(&self, free: Mask, visited: Mask, at: u32) -> Vec<(u32, i32)> {
+        let b = &self.problem.board;
+        let mut out = Vec::new();
+        let mut frontier = bit(at);
+        let mut seen = frontier;
+        let mut d = 0;
+        let mut left = free & !visited;
+        while frontier != 0 && left != 0 {
+            let hit = b.nb4(frontier) & left;
+            let mut t = hit;
+            while t != 0 {
+                out.push((t.trailing_zeros(), d + 1));
+                t &= t - 1;
+            }
+            left &= !hit;
+            frontier = b.nb4(frontier) & visited & !seen;
+            seen |= frontier;
+            d += 1;
+        }
+        out
+    }
+
+    /// The adversary's legal answers when the robot enters `f`: the free subsets of the
+    /// unknown box neighbours, most free first, with the new free and known sets.
+    fn answers(&self, free: Mask, known: Mask, f: u32) -> Vec<(Mask, Mask, Mask)> {
+        const ORDER: [u32; 16] = [15, 7, 11, 13, 14, 3, 5, 6, 9, 10, 12, 1, 2, 4, 8, 0];
+        let b = &self.problem.board;
+        let unknown = b.neighbours(f) & !known;
+        let known2 = known | unknown;
+        let mut cells = [0u32; 4];
+        let mut k = 0;
+        let mut t = unknown;
+        while t != 0 {
+            cells[k] = t.trailing_zeros();
+            k += 1;
+            t &= t - 1;
+        }
+        ORDER
+            .iter()
+            .filter(|&&sub| sub >> k == 0)
+            .filter_map(|&sub| {
+                let add = (0..k)
+                    .filter(|&j| sub >> j & 1 == 1)
+                    .fold(0, |m, j| m | bit(cells[j]));
+                let free2 = free | add;
+                b.feasible(free2, known2, self.problem.need_exit)
+                    .then_some((add, free2, known2))
+            })
+            .collect()
+    }
+
+    /// Whether the adversary wins at robot node (F, V, K, p) with `s` steps made, reading and
+    /// writing the memo.
+    fn robot_wins_at(&self, free: Mask, visited: Mask, known: Mask, at: u32, s: i32) -> bool {
+        let root = Cancel {
+            flag: AtomicBool::new(false),
+            parent: None,
+        };
+        self.robot(free, visited, known, at, s, u32::MAX, &root) == Outcome::AdversaryWins
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn robot(
+        &self,
+        free: Mask,
+        visited: Mask,
+        known: Mask,
+        at: u32,
+        s: i32,
+        depth: u32,
+        cancel: &Cancel<'_>,
+    ) -> Outcome {
+        if cancel.is_set() {
+            return Outcome::Cancelled;
+        }
+        let e = self.memo.get(free, visited, at);
+        if s >= e.hi {
+            self.counters.memo_hits.fetch_add(1, Ordering::Relaxed);
+            return Outcome::AdversaryWins;
+        }
+        if s <= e.lo {
+            self.counters.memo_hits.fetch_add(1, Ordering::Relaxed);
+            return Outcome::RobotWins;
+        }
+        self.counters.robot_nodes.fetch_add(1, Ordering::Relaxed);
+        let robot_wins = |lo: i32| {
+            self.memo.narrow(free, visited, at, Interval { lo, hi: i32::MAX });
+            Outcome::RobotWins
+        };
+        let commit = self.commit(free, visited, at, Some(s));
+        if free & !visited == 0 {
+            // Terminal: the polygon is F, the robot walks home.
+            return match commit {
+                Commit::Hopeless => robot_wins(s),
+                Commit::Illegal => robot_wins(i32::MAX - 1),
+                Commit::Need(c) => {
+                    self.memo
+                        .narrow(free, visited, at, Interval { lo: c - 1, hi: c });
+                    if s >= c {
+                        Outcome::AdversaryWins
+                    } else {
+                        Outcome::RobotWins
+                    }
+                }
+            };
+        }
+        let mut hi = i32::MAX;
+        if let Commit::Need(c) = commit {
+            hi = c;
+            if s >= c {
+                self.memo
+                    .narrow(free, visited, at, Interval { lo: i32::MIN, hi: c });
+                return Outcome::AdversaryWins;
+            }
+        }
+        let moves = self.moves(free, visited, at);
+        let child = |&(f, d): &(u32, i32), c: &Cancel<'_>| {
+            self.adversary(free, visited | bit(f), known, f, s + d, depth + 1, c)
+        };
+        let outcome = if depth < self.parallel_depth && moves.len() > 1 {
+            let group = Cancel {
+                flag: AtomicBool::new(false),
+                parent: Some(cancel),
+            };
+            let results: Vec<Outcome> = moves
+                .par_iter()
+                .map(|m| {
+                    let r = child(m, &group);
+                    if r == Outcome::RobotWins {
+                        group.flag.store(true, Ordering::Relaxed);
+                    }
+                    r
+                })
+                .collect();
+            if results.contains(&Outcome::RobotWins) {
+                Outcome::RobotWins
+            } else if results.contains(&Outcome::Cancelled) {
+                Outcome::Cancelled
+            } else {
+                Outcome::AdversaryWins
+            }
+        } else {
+            let mut outcome = Outcome::AdversaryWins;
+            for m in &moves {
+                match child(m, cancel) {
+                    Outcome::AdversaryWins => {}
+                    other => {
+                        outcome = other;
+                        break;
+                    }
+                }
+            }
+            outcome
+        };
+        match outcome {
+            Outcome::RobotWins => robot_wins(s),
+            Outcome::AdversaryWins => {
+                self.memo.narrow(
+                    free,
+                    visited,
+                    at,
+                    Interval {
+                        lo: i32::MIN,
+                        hi: s.min(hi),
+                    },
+                );
+                Outcome::AdversaryWins
+            }
+            Outcome::Cancelled => {
+                if hi < i32::MAX {
+                    self.memo
+                        .narrow(free, visited, at, Interval { lo: i32::MIN, hi });
+                }
+                Outcome::Cancelled
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn adversary(
+        &self,
+        free: Mask,
+        visited: Mask,
+        known: Mask,
+        f: u32,
+        s: i32,
+        depth: u32,
+        cancel: &Cancel<'_>,
+    ) -> Outcome {
+        let answers = self.answers(free, known, f);
+        if depth < self.parallel_depth && answers.len() > 1 {
+            let group = Cancel {
+                flag: AtomicBool::new(false),
+                parent: Some(cancel),
+            };
+            let results: Vec<Outcome> = answers
+                .par_iter()
+                .map(|&(_, free2, known2)| {
+                    let r = self.robot(free2, visited, known2, f, s, depth, &group);
+                    if r == Outcome::AdversaryWins {
+                        group.flag.store(true, Ordering::Relaxed);
+                    }
+                    r
+                })
+                .collect();
+            return if results.contains(&Outcome::AdversaryWins) {
+                Outcome::AdversaryWins
+            } else if results.contains(&Outcome::Cancelled) {
+                Outcome::Cancelled
+            } else {
+                Outcome::RobotWins
+            };
+        }
+        for &(_, free2, known2) in &answers {
+            match self.robot(free2, visited, known2, f, s, depth, cancel) {
+                Outcome::RobotWins => {}
+                other => return other,
+            }
+        }
+        Outcome::RobotWins
+    }
+}
+
+#[cfg(test)]
+mod tests;

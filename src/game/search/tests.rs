@@ -1,0 +1,91 @@
+//! The bitboard OPT, completion and simplicity against the foundation's exact search and
+//! polygon code on random polygons in boxes.
+
+use super::board::{Board, Mask, bit};
+use super::tours::{Tours, bridge_bound, cheap_opt_bound};
+use crate::game::grid::{Cell, CellSet, Polygon};
+use crate::game::offline::{SearchLimit, exact_completion, exact_tour};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+/// A random connected cell set of the box holding cell 0, grown cell by cell.
+fn random_polygon(b: &Board, rng: &mut Pcg64, size: u32) -> Mask {
+    let mut p: Mask = 1;
+    while p.count_ones() < size {
+        let frontier = b.nb4(p) & !p;
+        let k = rng.random_range(0..frontier.count_ones());
+        let mut t = frontier;
+        for _ in 0..k {
+            t &= t - 1;
+        }
+        p |= bit(t.trailing_zeros());
+    }
+    p
+}
+
+fn cell(b: &Board, i: u32) -> Cell {
+    let (r, c) = b.row_col(i);
+    Cell::new(c as i32, -(r as i32))
+}
+
+fn polygon(b: &Board, p: Mask) -> Polygon {
+    Polygon::new((0..b.cells).filter(|&i| p >> i & 1 == 1).map(|i| cell(b, i)))
+}
+
+#[test]
+fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
+    let mut rng = Pcg64::seed_from_u64(11);
+    let mut tours = Tours::new();
+    let mut checked = 0;
+    for (rows, cols, trials) in [(4, 5, 150), (5, 6, 60), (3, 7, 60)] {
+        let b = Board::new(rows, cols).unwrap();
+        for _ in 0..trials {
+            let size = rng.random_range(1..=b.cells.min(18));
+            let p = random_polygon(&b, &mut rng, size);
+            let poly = polygon(&b, p);
+            let opt = tours.opt(&b, p);
+            let theirs = exact_tour(&poly, Cell::ORIGIN, SearchLimit::default())
+                .expect("small polygons are solved")
+                .len() as u32;
+            assert_eq!(opt, theirs, "OPT of {p:x} in {rows}x{cols}");
+            assert!(cheap_opt_bound(&b, p) <= opt);
+            assert!(bridge_bound(&b, p) <= opt, "bridge bound of {p:x}");
+            // A visited set: a connected prefix of a growth from 0, the robot on one of them.
+            let k = rng.random_range(1..=size);
+            let mut visited: Mask = 1;
+            while visited.count_ones() < k {
+                let frontier = b.nb4(visited) & p & !visited;
+                visited |= frontier & frontier.wrapping_neg();
+            }
+            let cells: Vec<u32> = (0..b.cells).filter(|&i| visited >> i & 1 == 1).collect();
+            let at = cells[rng.random_range(0..cells.len())];
+            let set: CellSet = cells.iter().map(|&i| cell(&b, i)).collect();
+            let theirs = exact_completion(&poly, Cell::ORIGIN, &set, cell(&b, at), SearchLimit::default());
+            let ours = tours.completion(&b, p, visited, at);
+            if (p & !visited).count_ones() <= super::tours::MAX_COMPLETION_CELLS {
+                assert_eq!(ours.map(u64::from), theirs, "completion of {p:x} from {at}, V {visited:x}");
+            } else {
+                assert_eq!(ours, None);
+            }
+            assert_eq!(b.is_simple(p), poly.is_simple(), "simplicity of {p:x}");
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 270);
+}
+
+#[test]
+fn the_bridge_bound_is_exact_on_trees_and_below_opt_elsewhere() {
+    let b = Board::new(4, 5).unwrap();
+    let mut tours = Tours::new();
+    // A path of 5 cells along the top row: 4 bridges, OPT 8.
+    let path = 0b11111;
+    assert_eq!(bridge_bound(&b, path), 8);
+    assert_eq!(tours.opt(&b, path), 8);
+    let mut rng = Pcg64::seed_from_u64(5);
+    for _ in 0..100 {
+        let size = rng.random_range(2..=20);
+        let p = random_polygon(&b, &mut rng, size);
+        assert!(bridge_bound(&b, p) <= tours.opt(&b, p), "{p:x}");
+    }
+}

@@ -1,0 +1,358 @@
+//! Exact OPT and exact shortest completion on box boards, fast enough to be called millions
+//! of times by the game search. Cross-checked against the foundation's
+//! [`exact_tour`](crate::game::offline::exact_tour) and
+//! [`exact_completion`](crate::game::offline::exact_completion) by the tests.
+//!
+//! OPT (shortest closed walk from cell 0 through every cell of P) is an IDA* on the number of
+//! revisit moves, like the foundation's, with stronger admissible bounds: components and
+//! leaves of the unvisited set, a distance bound, the chessboard colour count, and at the root
+//! the bridge / 2-edge-connected-component bound. The completion (from `p` with `V` visited,
+//! cover the rest of F, end at cell 0) is a Held-Karp over the unvisited cells.
+
+use super::board::{Board, Mask, UNREACHED, bit};
+
+/// The most unvisited cells [`Tours::completion`] handles (Held-Karp is 2^k k^2).
+pub const MAX_COMPLETION_CELLS: u32 = 14;
+
+const TABLE_BITS: u32 = 20;
+const INFINITE: u32 = 1 << 20;
+
+#[derive(Clone, Copy, Default)]
+struct Failed {
+    visited: Mask,
+    stamp: u32,
+    at: i8,
+    budget: i8,
+}
+
+/// Scratch space for the exact searches (one per thread).
+pub struct Tours {
+    table: Vec<Failed>,
+    stamp: u32,
+    held_karp: Vec<u32>,
+    // The polygon of the running OPT search.
+    polygon: Mask,
+    leaves: Mask,
+    home: [u8; 64],
+}
+
+impl Default for Tours {
+    fn default() -> Tours {
+        Tours::new()
+    }
+}
+
+impl Tours {
+    /// Fresh scratch (about 17 MB, allocated zeroed, so touched lazily).
+    pub fn new() -> Tours {
+        Tours {
+            table: vec![Failed::default(); 1 << TABLE_BITS],
+            stamp: 0,
+            held_karp: vec![INFINITE; (1 << MAX_COMPLETION_CELLS) * MAX_COMPLETION_CELLS as usize],
+            polygon: 0,
+            leaves: 0,
+            home: [UNREACHED; 64],
+        }
+    }
+
+    /// OPT of the connected polygon `p` (which holds cell 0): the length of a shortest closed
+    /// walk from cell 0 visiting every cell.
+    pub fn opt(&mut self, b: &Board, p: Mask) -> u32 {
+        debug_assert!(p & 1 == 1, "the polygon holds the start");
+        let n = p.count_ones();
+        if n == 1 {
+            return 0;
+        }
+        self.polygon = p;
+        self.home = b.distances(p, 0);
+        self.leaves = 0;
+        let mut t = p & !1;
+        while t != 0 {
+            let u = t.trailing_zeros();
+            t &= t - 1;
+            if (b.neighbours(u) & p).count_ones() == 1 {
+                self.leaves |= bit(u);
+            }
+        }
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.table.fill(Failed::default());
+            self.stamp = 1;
+        }
+        let mut lb = self.estimate(b, 0, p & !1).max(1);
+        lb = lb.max(bridge_bound(b, p).saturating_sub(n - 1));
+        // A closed walk has even length: n - 1 + revisits is even.
+        if (n - 1 + lb) % 2 == 1 {
+            lb += 1;
+        }
+        let mut budget = lb;
+        loop {
+            if self.dfs(b, 0, 1, budget as i32) {
+                return n - 1 + budget;
+            }
+            budget += 2;
+        }
+    }
+
+    /// Admissible estimate of the revisit moves needed from `x` with `unvisited` left.
+    fn estimate(&self, b: &Board, x: u32, unvisited: Mask) -> u32 {
+        let mut h = b.components(unvisited);
+        h = h.max(colour_bound(b, x, unvisited));
+        h = h.max((unvisited & self.leaves).count_ones());
+        // Walk to the nearest unvisited cell, then at least home from the closest one.
+        let mut frontier = bit(x);
+        let mut seen = frontier;
+        let mut d = 0u32;
+        while frontier & unvisited == 0 {
+            frontier = b.nb4(frontier) & self.polygon & !seen;
+            seen |= frontier;
+            d += 1;
+        }
+        let mut nearest_home = u32::from(UNREACHED);
+        let mut t = unvisited;
+        while t != 0 {
+            let u = t.trailing_zeros();
+            t &= t - 1;
+            nearest_home = nearest_home.min(u32::from(self.home[u as usize]));
+        }
+        h.max((d + nearest_home).saturating_sub(1))
+    }
+
+    fn slot(visited: Mask, at: u32) -> usize {
+        let h = visited.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ u64::from(at + 1).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+        ((h ^ (h >> 29)) & ((1 << TABLE_BITS) - 1)) as usize
+    }
+
+    fn dfs(&mut self, b: &Board, x: u32, visited: Mask, budget: i32) -> bool {
+        let p = self.polygon;
+        if visited == p {
+            return i32::from(self.home[x as usize]) <= budget;
+        }
+        let unvisited = p & !visited;
+        if self.estimate(b, x, unvisited) as i32 > budget {
+            return false;
+        }
+        let h = Tours::slot(visited, x);
+        let mask = (1 << TABLE_BITS) - 1;
+        for probe in 0..4 {
+            let e = &self.table[(h + probe) & mask];
+            if e.stamp == self.stamp && e.visited == visited && e.at as u32 == x {
+                if i32::from(e.budget) >= budget {
+                    return false;
+                }
+                break;
+            }
+        }
+        let next = b.neighbours(x) & p;
+        let mut t = next & unvisited;
+        while t != 0 {
+            let y = t.trailing_zeros();
+            t &= t - 1;
+            if self.dfs(b, y, visited | bit(y), budget) {
+                return true;
+            }
+        }
+        if budget >= 1 {
+            let mut t = next & visited;
+            while t != 0 {
+                let y = t.trailing_zeros();
+                t &= t - 1;
+                if self.dfs(b, y, visited, budget - 1) {
+                    return true;
+                }
+            }
+        }
+        // Remember that this state fails with this budget (and so with any smaller one).
+        let mut at = h;
+        for probe in 0..4 {
+            let i = (h + probe) & mask;
+            let e = &self.table[i];
+            if e.stamp != self.stamp || (e.visited == visited && e.at as u32 == x) {
+                at = i;
+                break;
+            }
+        }
+        self.table[at] = Failed {
+            visited,
+            stamp: self.stamp,
+            at: x as i8,
+            budget: budget.min(i32::from(i8::MAX)) as i8,
+        };
+        false
+    }
+
+    /// The shortest walk from `p` that visits every cell of `free` not in `visited` and ends
+    /// on cell 0, moving inside `free`; `None` if more than [`MAX_COMPLETION_CELLS`] cells are
+    /// unvisited or some cell is unreachable.
+    pub fn completion(&mut self, b: &Board, free: Mask, visited: Mask, p: u32) -> Option<u32> {
+        let unvisited = free & !visited;
+        let k = unvisited.count_ones();
+        let from_p = b.distances(free, p);
+        if k == 0 {
+            return reachable(from_p[0]);
+        }
+        if k > MAX_COMPLETION_CELLS {
+            return None;
+        }
+        let k = k as usize;
+        let mut targets = [0u32; MAX_COMPLETION_CELLS as usize];
+        let mut dist = [[0u32; MAX_COMPLETION_CELLS as usize + 1]; MAX_COMPLETION_CELLS as usize];
+        let mut t = unvisited;
+        for slot in targets.iter_mut().take(k) {
+            *slot = t.trailing_zeros();
+            t &= t - 1;
+        }
+        for i in 0..k {
+            let d = b.distances(free, targets[i]);
+            for j in 0..k {
+                dist[i][j] = reachable(d[targets[j] as usize])?;
+            }
+            dist[i][k] = reachable(d[0])?;
+        }
+        let full = (1usize << k) - 1;
+        let kk = MAX_COMPLETION_CELLS as usize;
+        let hk = &mut self.held_karp;
+        for s in 1..=full {
+            hk[s * kk..s * kk + k].fill(INFINITE);
+        }
+        for j in 0..k {
+            hk[(1 << j) * kk + j] = reachable(from_p[targets[j] as usize])?;
+        }
+        for s in 1..=full {
+            for j in 0..k {
+                if s >> j & 1 == 0 {
+                    continue;
+                }
+                let v = hk[s * kk + j];
+                if v >= INFINITE {
+                    continue;
+                }
+                let mut rest = full & !s;
+                while rest != 0 {
+                    let q = rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    let nv = v + dist[j][q];
+                    let c = &mut hk[(s | (1 << q)) * kk + q];
+                    if nv < *c {
+                        *c = nv;
+                    }
+                }
+            }
+        }
+        (0..k).map(|j| hk[full * kk + j] + dist[j][k]).min()
+    }
+}
+
+fn reachable(d: u8) -> Option<u32> {
+    (d != UNREACHED).then_some(u32::from(d))
+}
+
+/// Revisit moves needed from `x` to cover `unvisited` and end on cell 0 (black), by counting
+/// colours: the cells entered alternate colours.
+pub fn colour_bound(b: &Board, x: u32, unvisited: Mask) -> u32 {
+    let x_white = b.black() >> x & 1 == 0;
+    let black = (unvisited & b.black()).count_ones() as i64;
+    let white = (unvisited & !b.black()).count_ones() as i64;
+    // Entered at odd positions: the colour other than x's; at even positions: x's colour. The
+    // walk ends on cell 0, one more black entry.
+    let (odd_needed, even_needed) = if x_white {
+        (black + 1, white)
+    } else {
+        (white, black + 1)
+    };
+    let mut r = (2 * even_needed).max(2 * odd_needed - 1);
+    // Position r is the final cell 0, black: odd positions have x's other colour.
+    let last_is_black = if r % 2 == 1 { x_white } else { !x_white };
+    if !last_is_black {
+        r += 1;
+    }
+    (r - unvisited.count_ones() as i64).max(0) as u32
+}
+
+/// A lower bound on OPT of the connected polygon `p`: every bridge is crossed twice, and each
+/// 2-edge-connected component of at least two cells needs at least max(its size, twice its
+/// larger colour class) moves inside it.
+pub fn bridge_bound(b: &Board, p: Mask) -> u32 {
+    let mut bridges = [0 as Mask; 64];
+    let mut count = 0u32;
+    let mut cells = p;
+    while cells != 0 {
+        let u = cells.trailing_zeros();
+        cells &= cells - 1;
+        let mut nn = b.neighbours(u) & p;
+        while nn != 0 {
+            let v = nn.trailing_zeros();
+            nn &= nn - 1;
+            if v < u {
+                continue;
+            }
+            // Is v reachable from u without the edge u-v?
+            let mut seen = bit(u);
+            let mut frontier = seen;
+            while frontier != 0 && seen & bit(v) == 0 {
+                let mut next = 0;
+                let mut q = frontier;
+                while q != 0 {
+                    let w = q.trailing_zeros();
+                    q &= q - 1;
+                    let mut m = b.neighbours(w) & p & !seen;
+                    if w == u {
+                        m &= !bit(v);
+                    }
+                    if w == v {
+                        m &= !bit(u);
+                    }
+                    next |= m;
+                }
+                seen |= next;
+                frontier = next;
+            }
+            if seen & bit(v) == 0 {
+                count += 1;
+                bridges[u as usize] |= bit(v);
+                bridges[v as usize] |= bit(u);
+            }
+        }
+    }
+    let mut total = 2 * count;
+    let mut left = p;
+    while left != 0 {
+        let u = left.trailing_zeros();
+        let mut comp = bit(u);
+        let mut frontier = comp;
+        while frontier != 0 {
+            let mut next = 0;
+            let mut q = frontier;
+            while q != 0 {
+                let w = q.trailing_zeros();
+                q &= q - 1;
+                next |= b.neighbours(w) & p & !bridges[w as usize];
+            }
+            next &= !comp;
+            comp |= next;
+            frontier = next;
+        }
+        left &= !comp;
+        let size = comp.count_ones();
+        if size >= 2 {
+            let black = (comp & b.black()).count_ones();
+            let larger = black.max(size - black);
+            total += size.max(2 * larger);
+        }
+    }
+    total
+}
+
+/// A cheap lower bound on OPT (the colour bound at the root, rounded up to even).
+pub fn cheap_opt_bound(b: &Board, p: Mask) -> u32 {
+    let n = p.count_ones();
+    if n == 1 {
+        return 0;
+    }
+    let mut r = colour_bound(b, 0, p & !1).max(1);
+    if (n - 1 + r) % 2 == 1 {
+        r += 1;
+    }
+    n - 1 + r
+}
