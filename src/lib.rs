@@ -10,6 +10,7 @@ pub mod game;
 pub mod http;
 pub mod live;
 pub mod render;
+pub mod search_cli;
 pub mod store;
 pub mod strategy;
 pub mod tournament;

@@ -48,6 +48,9 @@ enum Command {
         #[arg(long = "param", value_name = "KEY=VALUE")]
         params: Vec<String>,
     },
+    /// Decide by exact search whether an adversary confined to a box certifies a ratio in the
+    /// block game of simple polygons, and write its strategy as a decision table.
+    SearchAdversary(lowerbound::search_cli::SearchArgs),
     /// Fetch a picture of a game from a server and write it as SVG, or as PNG with `--png`.
     Render {
         /// The game's id.
@@ -98,6 +101,7 @@ fn main() -> ExitCode {
             }
         }
         Command::Certify { adversary, params } => lowerbound::certify::cli(&adversary, &params),
+        Command::SearchAdversary(args) => lowerbound::search_cli::run(&args),
         command => {
             let runtime = match tokio::runtime::Runtime::new() {
                 Ok(r) => r,
@@ -134,7 +138,7 @@ async fn run_async(command: Command) -> ExitCode {
             scale,
         } => render(&game_id, &server, &out, png, scale).await,
         Command::Tournament { command } => lowerbound::client::tournament::run(&command).await,
-        Command::Openapi { .. } | Command::Certify { .. } => {
+        Command::Openapi { .. } | Command::Certify { .. } | Command::SearchAdversary(_) => {
             unreachable!("handled without a runtime")
         }
     }

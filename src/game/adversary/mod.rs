@@ -42,6 +42,7 @@ pub fn registry() -> &'static [AdversaryInfo] {
             map_info(),
             corridor_info(),
             simple_info(),
+            simple::table::search_info(),
             crate::game::line::door_info(),
             crate::game::line::star_info(),
         ]
@@ -60,6 +61,7 @@ pub fn grid_setup(id: &str, params: &Value) -> Result<GridSetup, SetupError> {
         MAP_ID => map_setup(params),
         corridor::CORRIDOR_ID => corridor_setup(params),
         simple::SIMPLE_ID => simple_setup(params),
+        simple::table::SEARCH_ID => simple::table::search_setup(params),
         _ => Err(SetupError::UnknownAdversary(id.to_string())),
     }
 }

@@ -13,6 +13,7 @@
 //! the furthest path cell reached, so nothing is ever rescanned.
 
 pub mod decisions;
+pub mod table;
 pub mod tree;
 
 use crate::game::grid::{Cell, CellSet, Decision, GridAdversary, RobotState};

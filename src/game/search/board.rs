@@ -56,7 +56,11 @@ impl Board {
             rows,
             cols,
             cells,
-            full: if cells == 64 { u64::MAX } else { bit(cells) - 1 },
+            full: if cells == 64 {
+                u64::MAX
+            } else {
+                bit(cells) - 1
+            },
             first_col: 0,
             last_col: 0,
             border: 0,

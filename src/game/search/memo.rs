@@ -168,7 +168,10 @@ impl OptCache {
     fn home(&self, p: Mask) -> (usize, usize) {
         let h = p.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         let h = h ^ (h >> 31);
-        ((h & 63) as usize, ((h >> 6) as usize) % self.slots_per_shard)
+        (
+            (h & 63) as usize,
+            ((h >> 6) as usize) % self.slots_per_shard,
+        )
     }
 
     /// The cached OPT of `p` (which is never 0: it holds the start).
@@ -203,8 +206,24 @@ mod tests {
     fn intervals_narrow_and_survive_a_full_table() {
         let m = Memo::with_bytes(1);
         assert_eq!(m.get(3, 1, 0), UNKNOWN);
-        m.narrow(3, 1, 0, Interval { lo: 4, hi: i32::MAX });
-        m.narrow(3, 1, 0, Interval { lo: i32::MIN, hi: 9 });
+        m.narrow(
+            3,
+            1,
+            0,
+            Interval {
+                lo: 4,
+                hi: i32::MAX,
+            },
+        );
+        m.narrow(
+            3,
+            1,
+            0,
+            Interval {
+                lo: i32::MIN,
+                hi: 9,
+            },
+        );
         assert_eq!(m.get(3, 1, 0), Interval { lo: 4, hi: 9 });
         // Far more keys than slots: every answer is either unknown or what was stored.
         for k in 1..100_000u64 {

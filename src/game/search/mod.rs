@@ -35,7 +35,7 @@ use memo::{Interval, Memo, OptCache};
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use tours::{Tours, cheap_opt_bound};
+use tours::{Tours, cheap_opt_bound, greedy_completion};
 
 /// The question: does an adversary in the box certify `num/den`?
 #[derive(Clone, Debug)]
@@ -54,7 +54,13 @@ pub struct Problem {
 impl Problem {
     /// The problem, or why it is not acceptable (the ratio must be a fraction >= 1 with
     /// numerator and denominator at most 100 000).
-    pub fn new(rows: u32, cols: u32, num: u32, den: u32, need_exit: bool) -> Result<Problem, String> {
+    pub fn new(
+        rows: u32,
+        cols: u32,
+        num: u32,
+        den: u32,
+        need_exit: bool,
+    ) -> Result<Problem, String> {
         let board = Board::new(rows, cols)?;
         if den == 0 || num < den || num > 100_000 || den > 100_000 {
             return Err(format!(
@@ -230,6 +236,20 @@ impl Solver {
         if !b.is_simple(free) || (self.problem.need_exit && b.exit_of(free).is_none()) {
             return Commit::Illegal;
         }
+        if let Some(s) = steps {
+            // Hopeless if even a greedy (too long) completion and the best known lower bound
+            // on OPT leave the robot's value short of what the ratio needs.
+            let opt_lb = self
+                .opts
+                .get(free)
+                .unwrap_or_else(|| cheap_opt_bound(b, free));
+            let Some(ub) = greedy_completion(b, free, visited, at) else {
+                return Commit::Illegal;
+            };
+            if s + (ub as i32) < self.problem.value_needed(opt_lb) {
+                return Commit::Hopeless;
+            }
+        }
         self.counters.completions.fetch_add(1, Ordering::Relaxed);
         let Some(mc) = with_tours(|t| t.completion(b, free, visited, at)) else {
             return Commit::Illegal;
@@ -339,7 +359,8 @@ impl Solver {
         }
         self.counters.robot_nodes.fetch_add(1, Ordering::Relaxed);
         let robot_wins = |lo: i32| {
-            self.memo.narrow(free, visited, at, Interval { lo, hi: i32::MAX });
+            self.memo
+                .narrow(free, visited, at, Interval { lo, hi: i32::MAX });
             Outcome::RobotWins
         };
         let commit = self.commit(free, visited, at, Some(s));
@@ -363,8 +384,15 @@ impl Solver {
         if let Commit::Need(c) = commit {
             hi = c;
             if s >= c {
-                self.memo
-                    .narrow(free, visited, at, Interval { lo: i32::MIN, hi: c });
+                self.memo.narrow(
+                    free,
+                    visited,
+                    at,
+                    Interval {
+                        lo: i32::MIN,
+                        hi: c,
+                    },
+                );
                 return Outcome::AdversaryWins;
             }
         }

@@ -36,7 +36,8 @@ impl Solver {
                 let answers = self.answers(free, known, f);
                 let s_i = s as i32;
                 let commit = answers.iter().find(|&&(_, free2, _)| {
-                    self.commit_need(free2, visited, f).is_some_and(|c| s_i >= c)
+                    self.commit_need(free2, visited, f)
+                        .is_some_and(|c| s_i >= c)
                 });
                 let chosen = commit.copied().or_else(|| {
                     answers.iter().copied().find(|&(_, free2, known2)| {

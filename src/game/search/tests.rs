@@ -29,7 +29,11 @@ fn cell(b: &Board, i: u32) -> Cell {
 }
 
 fn polygon(b: &Board, p: Mask) -> Polygon {
-    Polygon::new((0..b.cells).filter(|&i| p >> i & 1 == 1).map(|i| cell(b, i)))
+    Polygon::new(
+        (0..b.cells)
+            .filter(|&i| p >> i & 1 == 1)
+            .map(|i| cell(b, i)),
+    )
 }
 
 #[test]
@@ -60,10 +64,20 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
             let cells: Vec<u32> = (0..b.cells).filter(|&i| visited >> i & 1 == 1).collect();
             let at = cells[rng.random_range(0..cells.len())];
             let set: CellSet = cells.iter().map(|&i| cell(&b, i)).collect();
-            let theirs = exact_completion(&poly, Cell::ORIGIN, &set, cell(&b, at), SearchLimit::default());
+            let theirs = exact_completion(
+                &poly,
+                Cell::ORIGIN,
+                &set,
+                cell(&b, at),
+                SearchLimit::default(),
+            );
             let ours = tours.completion(&b, p, visited, at);
             if (p & !visited).count_ones() <= super::tours::MAX_COMPLETION_CELLS {
-                assert_eq!(ours.map(u64::from), theirs, "completion of {p:x} from {at}, V {visited:x}");
+                assert_eq!(
+                    ours.map(u64::from),
+                    theirs,
+                    "completion of {p:x} from {at}, V {visited:x}"
+                );
             } else {
                 assert_eq!(ours, None);
             }
@@ -87,5 +101,29 @@ fn the_bridge_bound_is_exact_on_trees_and_below_opt_elsewhere() {
         let size = rng.random_range(2..=20);
         let p = random_polygon(&b, &mut rng, size);
         assert!(bridge_bound(&b, p) <= tours.opt(&b, p), "{p:x}");
+    }
+}
+
+#[test]
+fn the_greedy_completion_is_an_upper_bound_and_exact_when_nothing_is_left() {
+    let b = Board::new(4, 5).unwrap();
+    let mut tours = Tours::new();
+    let mut rng = Pcg64::seed_from_u64(3);
+    for _ in 0..200 {
+        let size = rng.random_range(1..=16);
+        let p = random_polygon(&b, &mut rng, size);
+        let mut visited: Mask = 1;
+        let k = rng.random_range(1..=size);
+        while visited.count_ones() < k {
+            let frontier = b.nb4(visited) & p & !visited;
+            visited |= frontier & frontier.wrapping_neg();
+        }
+        let at = 63 - visited.leading_zeros();
+        let exact = tours.completion(&b, p, visited, at).unwrap();
+        let greedy = super::tours::greedy_completion(&b, p, visited, at).unwrap();
+        assert!(exact <= greedy, "{p:x} {visited:x} {at}");
+        if visited == p {
+            assert_eq!(exact, greedy);
+        }
     }
 }

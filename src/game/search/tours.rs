@@ -356,3 +356,35 @@ pub fn cheap_opt_bound(b: &Board, p: Mask) -> u32 {
     }
     n - 1 + r
 }
+
+/// An upper bound on the shortest completion (see [`Tours::completion`]): always walk to the
+/// nearest unvisited cell, then home. `None` if some cell is unreachable.
+pub fn greedy_completion(b: &Board, free: Mask, visited: Mask, p: u32) -> Option<u32> {
+    let mut left = free & !visited;
+    let mut at = bit(p);
+    let mut total = 0u32;
+    loop {
+        let target = if left == 0 { 1 } else { left };
+        let mut frontier = at;
+        let mut seen = at;
+        let mut d = 0u32;
+        while frontier & target == 0 {
+            frontier = b.nb4(frontier) & free & !seen;
+            if frontier == 0 {
+                return None;
+            }
+            seen |= frontier;
+            d += 1;
+        }
+        total += d;
+        if left == 0 {
+            return Some(total);
+        }
+        let hit = frontier & target;
+        let next = hit & hit.wrapping_neg();
+        // Every cell of this BFS ball is now visited too, but only the target is certain to
+        // be entered; counting just it keeps the bound an upper bound of a real walk.
+        left &= !next;
+        at = next;
+    }
+}

@@ -86,9 +86,7 @@ impl DecisionTable {
 
     /// The decision at a knowledge state.
     pub fn get(&self, free: u64, visited: u64, entered: u32) -> Option<Answer> {
-        self.decisions
-            .get(&(free, visited, entered as u8))
-            .copied()
+        self.decisions.get(&(free, visited, entered as u8)).copied()
     }
 
     /// Parses a table and checks its structure (not its claim: that is the certifier's job).
@@ -116,7 +114,9 @@ impl DecisionTable {
                         _ => return Err(err("the last header word is `exit` or `no-exit`")),
                     };
                     if !(2..=32).contains(&r) || !(2..=32).contains(&w) || r * w > 64 {
-                        return Err(err("the box has 2 to 32 rows and columns, at most 64 cells"));
+                        return Err(err(
+                            "the box has 2 to 32 rows and columns, at most 64 cells",
+                        ));
                     }
                     if b == 0 || a < b {
                         return Err(err("the ratio is at least 1"));
@@ -131,7 +131,11 @@ impl DecisionTable {
                     let (f, v, ans) = (hex(f)?, hex(v)?, hex(ans)?);
                     let at: u32 = at.parse().map_err(|_| err("f must be a cell index"))?;
                     let cells = rows * cols;
-                    let full = if cells == 64 { u64::MAX } else { (1 << cells) - 1 };
+                    let full = if cells == 64 {
+                        u64::MAX
+                    } else {
+                        (1 << cells) - 1
+                    };
                     if at >= cells || (f | v | ans) & !full != 0 {
                         return Err(err("a cell outside the box"));
                     }
@@ -149,7 +153,11 @@ impl DecisionTable {
                         return Err(err("a second decision for the same knowledge"));
                     }
                 }
-                _ => return Err(err("expected `decisions R W A/B exit` or `reveal|commit F V f ANSWER`")),
+                _ => {
+                    return Err(err(
+                        "expected `decisions R W A/B exit` or `reveal|commit F V f ANSWER`",
+                    ));
+                }
             }
         }
         let (rows, cols, num, den, need_exit) = header.ok_or("no `decisions` header")?;
@@ -209,9 +217,18 @@ mod tests {
             ("decisions 4 5 9/8 maybe\n", "`exit` or `no-exit`"),
             ("decisions 9 9 9/8 exit\n", "at most 64 cells"),
             ("decisions 4 5 7/8 exit\n", "at least 1"),
-            ("decisions 4 5 9/8 exit\nreveal 23 3 1 1\n", "only unknown cells"),
-            ("decisions 4 5 9/8 exit\nreveal 23 3 30 0\n", "outside the box"),
-            ("decisions 4 5 9/8 exit\nreveal 23 5 0 0\n", "visited cells free"),
+            (
+                "decisions 4 5 9/8 exit\nreveal 23 3 1 1\n",
+                "only unknown cells",
+            ),
+            (
+                "decisions 4 5 9/8 exit\nreveal 23 3 30 0\n",
+                "outside the box",
+            ),
+            (
+                "decisions 4 5 9/8 exit\nreveal 23 5 0 0\n",
+                "visited cells free",
+            ),
             ("decisions 4 5 9/8 exit\n", "first move east"),
             (
                 "decisions 4 5 9/8 exit\nreveal 23 3 1 0\ncommit 23 3 1 4\n",
@@ -229,7 +246,13 @@ mod tests {
             "; a comment\ndecisions 2 3 4/3 exit\ncommit b 3 1 14 ; E, then (0, 2) and (1, 1) free\n",
         )
         .unwrap();
-        assert_eq!(t.get(0xb, 3, 1), Some(Answer { reveal: 0x14, commit: true }));
+        assert_eq!(
+            t.get(0xb, 3, 1),
+            Some(Answer {
+                reveal: 0x14,
+                commit: true
+            })
+        );
         assert_eq!(DecisionTable::parse(&t.to_text(&[])).unwrap(), t);
     }
 }

@@ -1,0 +1,315 @@
+//! `lowerbound search-adversary` and `grid/simple-search@1`: the exact block-game search
+//! against the reference runs (`spec/verify-grid/search76/RESULTS.md`), its strategies as
+//! decision tables checked over every robot walk, and the checked-in table played through the
+//! engine.
+
+use lowerbound::certify::{certify, check_table};
+use lowerbound::game::adversary::simple::decisions::DecisionTable;
+use lowerbound::game::adversary::{self, grid_setup};
+use lowerbound::game::grid::{Dir, GridGame, GridResult, GridStatus, grid_result};
+use lowerbound::game::ratio::Ratio;
+use lowerbound::game::search::{Problem, Solver};
+use lowerbound::strategy::{
+    Dfs, GRID_STRATEGIES, Greedy, GridStrategy, RandomWalk, SmartDfs, grid_strategy, play_grid,
+};
+use serde_json::json;
+use std::process::Command;
+
+const MEMORY: usize = 64 << 20;
+
+/// Solves a box single-threaded (the tests run in parallel already).
+fn solve(rows: u32, cols: u32, num: u32, den: u32, need_exit: bool) -> (bool, Solver) {
+    let solver = Solver::new(
+        Problem::new(rows, cols, num, den, need_exit).unwrap(),
+        MEMORY,
+        false,
+    );
+    (solver.solve(), solver)
+}
+
+#[test]
+fn small_boxes_agree_with_the_reference_runs() {
+    // RESULTS.md: 2x3, 3x3, 3x4, 4x4 at 7/6, robot wins (exhaustive).
+    for (r, w) in [(2, 3), (3, 3), (3, 4), (4, 4)] {
+        let (win, s) = solve(r, w, 7, 6, true);
+        assert!(!win, "{r}x{w} at 7/6");
+        assert!(s.stats().robot_nodes > 0);
+    }
+    // 4x5: 9/8 is certified, 8/7 and 9/8 + 1/2000 are not.
+    assert!(solve(4, 5, 9, 8, true).0, "4x5 at 9/8");
+    assert!(!solve(4, 5, 8, 7, true).0, "4x5 at 8/7");
+    assert!(!solve(4, 5, 2251, 2000, true).0, "4x5 at 2251/2000");
+    // Ratio 1 is always certified (the robot never beats OPT): the search agrees.
+    assert!(solve(2, 3, 1, 1, true).0);
+    assert!(solve(3, 3, 1, 1, false).0);
+}
+
+#[test]
+fn two_threads_give_the_same_answers_as_one() {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    for (num, den, expected) in [(9, 8, true), (8, 7, false)] {
+        let solver = Solver::new(Problem::new(4, 5, num, den, true).unwrap(), MEMORY, true);
+        assert_eq!(pool.install(|| solver.solve()), expected, "{num}/{den}");
+    }
+}
+
+#[test]
+fn a_tiny_memo_still_gives_exact_answers() {
+    // 1 MiB, 37 000 slots for 70 000 robot nodes: entries are replaced all the time, the answers must not change.
+    for (num, den, expected) in [(9, 8, true), (2251, 2000, false)] {
+        let solver = Solver::new(Problem::new(4, 5, num, den, true).unwrap(), 1 << 20, false);
+        assert_eq!(solver.solve(), expected, "{num}/{den}");
+    }
+}
+
+#[test]
+fn the_4x5_strategy_passes_the_walk_check_at_exactly_9_8() {
+    let (win, solver) = solve(4, 5, 9, 8, true);
+    assert!(win);
+    let table = solver.strategy().expect("the adversary wins");
+    let check = check_table(&table);
+    assert_eq!(check.missing, 0, "{check:?}");
+    assert_eq!(check.bad_answers, 0);
+    assert!(check.violations.is_empty(), "{:?}", check.violations);
+    // 9/8 is the exact value of the box: no walk does better, some walk meets it.
+    assert_eq!(check.minimum, Some(Ratio::new(9, 8)));
+    // The text form round-trips.
+    let text = table.to_text(&["test".into()]);
+    assert_eq!(DecisionTable::parse(&text).unwrap(), table);
+    // The checker can fail: the same table does not certify 8/7 ...
+    let mut stronger = table.clone();
+    (stronger.num, stronger.den) = (8, 7);
+    assert!(!check_table(&stronger).violations.is_empty());
+    // ... and a table missing a reachable decision is caught.
+    let mut holed = table.clone();
+    let key = *holed
+        .decisions
+        .iter()
+        .find(|(_, a)| a.commit)
+        .map(|(k, _)| k)
+        .unwrap();
+    holed.decisions.remove(&key);
+    assert!(check_table(&holed).missing > 0);
+    // No strategy when the robot wins.
+    let (win, solver) = solve(4, 5, 8, 7, true);
+    assert!(!win);
+    assert!(solver.strategy().is_none());
+}
+
+#[test]
+fn the_checked_in_table_certifies_9_8_and_the_registry_says_so() {
+    let info = adversary::find("grid/simple-search@1").unwrap();
+    assert_eq!(info.bound.value, "9/8");
+    assert_eq!(info.defaults, json!({"tree": "4x5-9-8", "blocks": 8}));
+    let r = certify("grid/simple-search@1", &json!({})).unwrap();
+    assert!(r.passed(), "{r}");
+    assert_eq!(r.minimum, Ratio::new(9, 8));
+    let text = r.to_string();
+    assert!(
+        text.contains(" 0 missing decisions, 0 bad answers"),
+        "{text}"
+    );
+    assert!(text.contains(" 0 violations"), "{text}");
+    for (params, needle) in [
+        (json!({"tree": "5x5-7-6"}), "there is no table \"5x5-7-6\""),
+        (json!({"tree": 3}), "`tree` must be the name"),
+        (
+            json!({"blocks": 0}),
+            "`blocks` must be an integer from 1 to 4096",
+        ),
+        (json!({"depth": 1}), "unknown parameter"),
+    ] {
+        let e = grid_setup("grid/simple-search@1", &params)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle), "{params}: {e}");
+    }
+}
+
+fn play(params: serde_json::Value, name: &str, strategy: &mut dyn GridStrategy) -> GridResult {
+    let setup = grid_setup("grid/simple-search@1", &params).unwrap();
+    let mut game = GridGame::new(setup.adversary, setup.default_max_steps);
+    assert_eq!(
+        play_grid(&mut game, strategy),
+        GridStatus::Finished,
+        "{name} {params}: at {} after {}, decisions {:?}, known {:?}",
+        game.state().position,
+        lowerbound::game::grid::moves_to_string(&game.state().path),
+        game.decisions(),
+        game.state().known.revealed().collect::<Vec<_>>()
+    );
+    grid_result(&game).unwrap()
+}
+
+/// Fresh reference strategies and random walks (a strategy object plays one game).
+fn strategies() -> Vec<(String, Box<dyn GridStrategy>)> {
+    let mut strategies: Vec<(String, Box<dyn GridStrategy>)> = vec![
+        ("dfs".into(), Box::new(Dfs::new())),
+        ("greedy".into(), Box::new(Greedy::new())),
+        ("smartdfs".into(), Box::new(SmartDfs::new())),
+    ];
+    for seed in 0..8 {
+        for budget in [5, 40, 400] {
+            strategies.push((
+                format!("random seed {seed} budget {budget}"),
+                Box::new(RandomWalk::new(seed, budget)),
+            ));
+        }
+    }
+    for name in GRID_STRATEGIES {
+        strategies.push((format!("by name {name}"), grid_strategy(name, 3).unwrap()));
+    }
+    strategies
+}
+
+#[test]
+fn every_game_against_the_table_ends_at_9_8_or_more() {
+    let mut chained = 0;
+    for blocks in [1u64, 4] {
+        for (name, mut s) in strategies() {
+            let r = play(json!({ "blocks": blocks }), &name, s.as_mut());
+            let ratio = r.ratio.clone().unwrap();
+            assert!(r.opt.exact, "{name}, {blocks} blocks: {:?}", r.opt);
+            assert!(
+                ratio >= Ratio::new(9, 8),
+                "{name}, {blocks} blocks: {ratio}"
+            );
+            assert_eq!(r.polygon.holes, 0, "{name}");
+            assert!(!r.decisions.is_empty() && r.decisions.len() as u64 <= blocks);
+            chained += usize::from(r.decisions.len() > 1);
+            assert!(
+                r.decisions.iter().all(|d| d.code == "search.commit"),
+                "{:?}",
+                r.decisions
+            );
+        }
+    }
+    // The staircase does chain (most walks do not stand on the exit before the commit).
+    assert!(chained > 10, "{chained}");
+}
+
+#[test]
+fn a_first_move_south_plays_the_mirrored_table() {
+    // Cell [x, y] of the mirrored block is [-y, -x]: E and S swap, so do N and W.
+    let mirror = |d: Dir| match d {
+        Dir::E => Dir::S,
+        Dir::S => Dir::E,
+        Dir::N => Dir::W,
+        Dir::W => Dir::N,
+    };
+    let new_game = || {
+        let setup = grid_setup("grid/simple-search@1", &json!({"blocks": 2})).unwrap();
+        GridGame::new(setup.adversary, 1000)
+    };
+    for seed in 0..20u64 {
+        let (mut east, mut south) = (new_game(), new_game());
+        let mut rng = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut d = Dir::E;
+        for _ in 0..40 {
+            east.step(d).unwrap();
+            south.step(mirror(d)).unwrap();
+            let transposed: Vec<(i32, i32, bool)> = south
+                .state()
+                .known
+                .revealed()
+                .map(|r| (-r.cell.y, -r.cell.x, r.free))
+                .collect();
+            for r in east.state().known.revealed() {
+                assert!(
+                    transposed.contains(&(r.cell.x, r.cell.y, r.free)),
+                    "seed {seed}: {r:?}"
+                );
+            }
+            assert_eq!(east.state().known.revealed().count(), transposed.len());
+            if east.status() != GridStatus::Running {
+                break;
+            }
+            let legal: Vec<Dir> = Dir::ALL
+                .into_iter()
+                .filter(|&d| east.state().known.is_free(east.state().position.step(d)))
+                .collect();
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            d = legal[(rng >> 33) as usize % legal.len()];
+        }
+        let (de, ds) = (east.decisions(), south.decisions());
+        assert_eq!(de.len(), ds.len());
+        for (a, b) in de.iter().zip(ds) {
+            let cells = |d: &str| {
+                d.split(", ")
+                    .find(|w| w.ends_with(" cells"))
+                    .map(String::from)
+            };
+            assert_eq!(cells(&a.detail), cells(&b.detail));
+            assert!(cells(&a.detail).is_some(), "{a:?}");
+        }
+    }
+}
+
+#[test]
+fn the_command_answers_writes_a_table_and_rejects_bad_input() {
+    let bin = env!("CARGO_BIN_EXE_lowerbound");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.txt");
+    let o = Command::new(bin)
+        .args([
+            "search-adversary",
+            "--box",
+            "4x5",
+            "--ratio",
+            "9/8",
+            "--threads",
+            "2",
+            "--memory-mb",
+            "64",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}");
+    assert!(
+        stdout.starts_with("box 4x5 ratio 9/8 exit required: adversary wins\nrobot nodes "),
+        "{stdout}"
+    );
+    let table = DecisionTable::parse(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert!(check_table(&table).violations.is_empty());
+    let o = Command::new(bin)
+        .args([
+            "search-adversary",
+            "--box",
+            "3x4",
+            "--ratio",
+            "7/6",
+            "--no-exit",
+        ])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stdout).contains("no exit: robot wins"));
+    for (args, needle) in [
+        (vec!["--box", "9x9", "--ratio", "7/6"], "at most 64 cells"),
+        (vec!["--box", "4by5", "--ratio", "7/6"], "a box is RxW"),
+        (vec!["--box", "4x5", "--ratio", "7:6"], "a ratio is A/B"),
+        (vec!["--box", "4x5", "--ratio", "5/6"], "1 <= B <= A"),
+        (
+            vec!["--box", "4x5", "--ratio", "7/6", "--memory-mb", "0"],
+            "--memory-mb",
+        ),
+    ] {
+        let o = Command::new(bin)
+            .arg("search-adversary")
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
