@@ -26,15 +26,10 @@ pub const UNKNOWN: Interval = Interval {
     hi: i32::MAX,
 };
 
-#[derive(Clone, Copy, Default)]
-struct Slot {
-    free: Mask,
-    visited: Mask,
-    // Position + 1; 0 marks an empty slot.
-    at: u8,
-    lo: i16,
-    hi: i16,
-}
+/// A slot: `[F, V, packed]`, packed = position + 1 (bits 0..8; 0 marks an empty slot), lo
+/// (bits 16..32) and hi (bits 32..48) as `i16`. Plain integers, so that a table is allocated
+/// zeroed and its pages are only touched when used.
+type Slot = [u64; 3];
 
 fn clamp16(v: i32) -> i16 {
     v.clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16
@@ -46,6 +41,22 @@ fn widen(v: i16) -> i32 {
         i16::MAX => i32::MAX,
         v => i32::from(v),
     }
+}
+
+fn pack(at: u32, lo: i16, hi: i16) -> u64 {
+    u64::from(at + 1) | u64::from(lo as u16) << 16 | u64::from(hi as u16) << 32
+}
+
+fn slot_at(s: &Slot) -> u32 {
+    (s[2] & 0xff) as u32
+}
+
+fn slot_lo(s: &Slot) -> i16 {
+    (s[2] >> 16) as u16 as i16
+}
+
+fn slot_hi(s: &Slot) -> i16 {
+    (s[2] >> 32) as u16 as i16
 }
 
 /// The table of [`Interval`]s keyed by (F, V, p).
@@ -64,7 +75,7 @@ impl Memo {
         let slots_per_shard = (total >> shard_bits).max(PROBES);
         Memo {
             shards: (0..1 << shard_bits)
-                .map(|_| Mutex::new(vec![Slot::default(); slots_per_shard]))
+                .map(|_| Mutex::new(vec![[0u64; 3]; slots_per_shard]))
                 .collect(),
             shard_bits,
             slots_per_shard,
@@ -92,13 +103,13 @@ impl Memo {
         let slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
         for probe in 0..PROBES {
             let s = &slots[(home + probe) % self.slots_per_shard];
-            if s.at == 0 {
+            if slot_at(s) == 0 {
                 break;
             }
-            if s.free == free && s.visited == visited && u32::from(s.at) == at + 1 {
+            if s[0] == free && s[1] == visited && slot_at(s) == at + 1 {
                 return Interval {
-                    lo: widen(s.lo),
-                    hi: widen(s.hi),
+                    lo: widen(slot_lo(s)),
+                    hi: widen(slot_hi(s)),
                 };
             }
         }
@@ -115,40 +126,37 @@ impl Memo {
         for probe in 0..PROBES {
             let i = (home + probe) % n;
             let s = &mut slots[i];
-            if s.at == 0 {
-                *s = Slot {
+            if slot_at(s) == 0 {
+                *s = [
                     free,
                     visited,
-                    at: (at + 1) as u8,
-                    lo: clamp16(known.lo),
-                    hi: clamp16(known.hi),
-                };
+                    pack(at, clamp16(known.lo), clamp16(known.hi)),
+                ];
                 return;
             }
-            if s.free == free && s.visited == visited && u32::from(s.at) == at + 1 {
-                s.lo = s.lo.max(clamp16(known.lo));
-                s.hi = s.hi.min(clamp16(known.hi));
+            if s[0] == free && s[1] == visited && slot_at(s) == at + 1 {
+                let lo = slot_lo(s).max(clamp16(known.lo));
+                let hi = slot_hi(s).min(clamp16(known.hi));
+                s[2] = pack(at, lo, hi);
                 return;
             }
-            let width = i32::from(s.hi) - i32::from(s.lo);
+            let width = i32::from(slot_hi(s)) - i32::from(slot_lo(s));
             if width > victim_width {
                 victim_width = width;
                 victim = i;
             }
         }
-        slots[victim] = Slot {
+        slots[victim] = [
             free,
             visited,
-            at: (at + 1) as u8,
-            lo: clamp16(known.lo),
-            hi: clamp16(known.hi),
-        };
+            pack(at, clamp16(known.lo), clamp16(known.hi)),
+        ];
     }
 }
 
 /// A bounded shared cache of OPT by polygon.
 pub struct OptCache {
-    shards: Vec<Mutex<Vec<(Mask, u8)>>>,
+    shards: Vec<Mutex<Vec<[u64; 2]>>>,
     slots_per_shard: usize,
 }
 
@@ -159,7 +167,7 @@ impl OptCache {
         let slots_per_shard = (total >> 6).max(PROBES);
         OptCache {
             shards: (0..64)
-                .map(|_| Mutex::new(vec![(0, 0); slots_per_shard]))
+                .map(|_| Mutex::new(vec![[0u64; 2]; slots_per_shard]))
                 .collect(),
             slots_per_shard,
         }
@@ -180,9 +188,9 @@ impl OptCache {
         let slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
         (0..PROBES)
             .map(|probe| slots[(home + probe) % self.slots_per_shard])
-            .take_while(|s| s.0 != 0)
-            .find(|s| s.0 == p)
-            .map(|s| u32::from(s.1))
+            .take_while(|s| s[0] != 0)
+            .find(|s| s[0] == p)
+            .map(|s| s[1] as u32)
     }
 
     /// Stores OPT of `p` (replacing the home slot when the window is full).
@@ -192,9 +200,9 @@ impl OptCache {
         let n = self.slots_per_shard;
         let at = (0..PROBES)
             .map(|probe| (home + probe) % n)
-            .find(|&i| slots[i].0 == 0 || slots[i].0 == p)
+            .find(|&i| slots[i][0] == 0 || slots[i][0] == p)
             .unwrap_or(home);
-        slots[at] = (p, opt as u8);
+        slots[at] = [p, u64::from(opt)];
     }
 }
 

@@ -17,12 +17,28 @@ pub const MAX_COMPLETION_CELLS: u32 = 14;
 const TABLE_BITS: u32 = 20;
 const INFINITE: u32 = 1 << 20;
 
-#[derive(Clone, Copy, Default)]
-struct Failed {
-    visited: Mask,
-    stamp: u32,
-    at: i8,
-    budget: i8,
+/// A failed state: `[visited, stamp | at << 32 | budget << 40]` (plain integers, so the table
+/// is allocated zeroed and touched lazily).
+type Failed = [u64; 2];
+
+fn failed(visited: Mask, stamp: u32, at: u32, budget: i32) -> Failed {
+    let budget = budget.clamp(0, 255) as u64;
+    [
+        visited,
+        u64::from(stamp) | u64::from(at) << 32 | budget << 40,
+    ]
+}
+
+fn failed_stamp(e: &Failed) -> u32 {
+    e[1] as u32
+}
+
+fn failed_at(e: &Failed) -> u32 {
+    (e[1] >> 32 & 0xff) as u32
+}
+
+fn failed_budget(e: &Failed) -> i32 {
+    (e[1] >> 40 & 0xff) as i32
 }
 
 /// Scratch space for the exact searches (one per thread).
@@ -46,7 +62,7 @@ impl Tours {
     /// Fresh scratch (about 17 MB, allocated zeroed, so touched lazily).
     pub fn new() -> Tours {
         Tours {
-            table: vec![Failed::default(); 1 << TABLE_BITS],
+            table: vec![[0u64; 2]; 1 << TABLE_BITS],
             stamp: 0,
             held_karp: vec![INFINITE; (1 << MAX_COMPLETION_CELLS) * MAX_COMPLETION_CELLS as usize],
             polygon: 0,
@@ -76,7 +92,7 @@ impl Tours {
         }
         self.stamp = self.stamp.wrapping_add(1);
         if self.stamp == 0 {
-            self.table.fill(Failed::default());
+            self.table.fill([0, 0]);
             self.stamp = 1;
         }
         let mut lb = self.estimate(b, 0, p & !1).max(1);
@@ -137,8 +153,8 @@ impl Tours {
         let mask = (1 << TABLE_BITS) - 1;
         for probe in 0..4 {
             let e = &self.table[(h + probe) & mask];
-            if e.stamp == self.stamp && e.visited == visited && e.at as u32 == x {
-                if i32::from(e.budget) >= budget {
+            if failed_stamp(e) == self.stamp && e[0] == visited && failed_at(e) == x {
+                if failed_budget(e) >= budget {
                     return false;
                 }
                 break;
@@ -168,17 +184,12 @@ impl Tours {
         for probe in 0..4 {
             let i = (h + probe) & mask;
             let e = &self.table[i];
-            if e.stamp != self.stamp || (e.visited == visited && e.at as u32 == x) {
+            if failed_stamp(e) != self.stamp || (e[0] == visited && failed_at(e) == x) {
                 at = i;
                 break;
             }
         }
-        self.table[at] = Failed {
-            visited,
-            stamp: self.stamp,
-            at: x as i8,
-            budget: budget.min(i32::from(i8::MAX)) as i8,
-        };
+        self.table[at] = failed(visited, self.stamp, x, budget);
         false
     }
 
