@@ -119,7 +119,10 @@ fn the_greedy_completion_is_an_upper_bound_and_exact_when_nothing_is_left() {
             visited |= frontier & frontier.wrapping_neg();
         }
         let at = 63 - visited.leading_zeros();
-        let exact = tours.completion(&b, p, visited, at).unwrap();
+        let Some(exact) = tours.completion(&b, p, visited, at) else {
+            assert!((p & !visited).count_ones() > super::tours::MAX_COMPLETION_CELLS);
+            continue;
+        };
         let greedy = super::tours::greedy_completion(&b, p, visited, at).unwrap();
         assert!(exact <= greedy, "{p:x} {visited:x} {at}");
         if visited == p {
