@@ -322,7 +322,32 @@ impl LiveGames {
 
     /// Applies a move request with the protocol's rules: token, retries, `seq`, the illegal
     /// prefix, and durability before the reply.
+    ///
+    /// The work runs as a task of its own, so a client that disconnects while its move is
+    /// being stored cannot stop it half-way: the game in memory and the store always end up
+    /// agreeing, and a retry is answered from `last`, never applied twice.
     pub async fn apply_moves(
+        self: &Arc<Self>,
+        id: &str,
+        token: Option<&str>,
+        seq: u64,
+        moves: Value,
+    ) -> Result<MoveReply, MoveError> {
+        let this = Arc::clone(self);
+        let (id, token) = (id.to_string(), token.map(str::to_string));
+        let task = tokio::spawn(async move {
+            this.apply_moves_to_completion(&id, token.as_deref(), seq, moves)
+                .await
+        });
+        match task.await {
+            Ok(reply) => reply,
+            // A panic stays a panic (answered 500 by the catch-panic layer, as before).
+            Err(e) if e.is_panic() => std::panic::resume_unwind(e.into_panic()),
+            Err(_) => unreachable!("the move task is never aborted"),
+        }
+    }
+
+    async fn apply_moves_to_completion(
         &self,
         id: &str,
         token: Option<&str>,
@@ -532,7 +557,7 @@ mod tests {
     async fn only_running_games_stay_in_memory() {
         let dir = tempfile::tempdir().unwrap();
         let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
-        let live = LiveGames::new(Store::open(&url).await.unwrap());
+        let live = Arc::new(LiveGames::new(Store::open(&url).await.unwrap()));
         let a = live
             .create(
                 "grid/map@1".into(),
@@ -565,5 +590,49 @@ mod tests {
         assert!(live.get(&a.id).await.unwrap().is_some());
         assert_eq!(live.in_memory(), 1);
         assert!(live.result(&b.id).await.unwrap().unwrap().is_none());
+    }
+
+    #[tokio::test]
+    async fn a_request_dropped_while_its_move_is_stored_still_completes() {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
+        let store = Store::open(&url).await.unwrap();
+        let live = Arc::new(LiveGames::new(store.clone()));
+        let g = live
+            .create(
+                "grid/map@1".into(),
+                json!({"rows": ["S..."]}),
+                Some(1),
+                None,
+                None,
+            )
+            .await
+            .unwrap();
+        // The client goes away after the first poll, while the append waits for the disk.
+        let first = live.apply_moves(&g.id, Some(&g.token), 0, json!("E"));
+        let _ = tokio::time::timeout(std::time::Duration::ZERO, first).await;
+        // Its retry is answered, not applied again, and play continues at seq 1.
+        let retry = live
+            .apply_moves(&g.id, Some(&g.token), 0, json!("E"))
+            .await
+            .unwrap();
+        let MoveReply::Ok(retry) = retry else {
+            panic!("the retry was refused: {retry:?}")
+        };
+        assert_eq!(
+            (retry["seq"].as_u64(), retry["applied"].as_u64()),
+            (Some(1), Some(1))
+        );
+        let next = live
+            .apply_moves(&g.id, Some(&g.token), 1, json!("E"))
+            .await
+            .unwrap();
+        assert!(
+            matches!(next, MoveReply::Ok(ref r) if r["seq"] == 2),
+            "{next:?}"
+        );
+        let (_, moves) = store.load_game(&g.id).await.unwrap().unwrap();
+        let stored: Vec<(u64, u64)> = moves.iter().map(|m| (m.seq, m.applied)).collect();
+        assert_eq!(stored, [(0, 1), (1, 1)], "each move stored once");
     }
 }
