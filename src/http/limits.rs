@@ -41,11 +41,11 @@ impl Default for Limits {
     /// low enough that one client cannot take the server for itself.
     fn default() -> Limits {
         Limits {
-            requests_per_second: 1000,
-            request_burst: 2000,
+            requests_per_second: 10_000,
+            request_burst: 20_000,
             live_games_per_client: 1000,
-            ws_messages_per_second: 1000,
-            ws_message_burst: 2000,
+            ws_messages_per_second: 10_000,
+            ws_message_burst: 20_000,
             header_read_timeout: Duration::from_secs(10),
             body_read_timeout: Duration::from_secs(10),
             ws_idle_timeout: Duration::from_secs(300),

@@ -99,6 +99,16 @@ impl Outcome {
     }
 }
 
+/// How often one request is sent again after a `429` or `503` with `Retry-After`.
+const MAX_RETRIES: usize = 5;
+
+/// The wait a `Retry-After: SECONDS` header asks for (at most 10 s).
+fn retry_after(res: &reqwest::Response) -> Option<std::time::Duration> {
+    let header = res.headers().get(reqwest::header::RETRY_AFTER)?;
+    let seconds: u64 = header.to_str().ok()?.trim().parse().ok()?;
+    Some(std::time::Duration::from_secs(seconds.min(10)))
+}
+
 impl Client {
     /// A client of the server at `base`, e.g. `http://127.0.0.1:8080`.
     pub fn new(base: &str) -> Client {
@@ -113,11 +123,27 @@ impl Client {
         &self.base
     }
 
+    /// Sends `req` and reads its JSON answer. A `429` (over a rate limit) or `503` (the store
+    /// could not write) changed nothing on the server, so the same request is sent again after
+    /// the `Retry-After` it names, a few times at most: the protocol makes that safe, since a
+    /// move request carries its `seq`.
     async fn json(&self, req: reqwest::RequestBuilder) -> Result<(u16, Value), ClientError> {
+        let mut req = req;
+        for _ in 0..MAX_RETRIES {
+            let Some(again) = req.try_clone() else { break };
+            let res = req.send().await?;
+            let status = res.status().as_u16();
+            match (status, retry_after(&res)) {
+                (429 | 503, Some(wait)) => {
+                    tokio::time::sleep(wait).await;
+                    req = again;
+                }
+                _ => return Ok((status, res.json().await?)),
+            }
+        }
         let res = req.send().await?;
         let status = res.status().as_u16();
-        let body: Value = res.json().await?;
-        Ok((status, body))
+        Ok((status, res.json().await?))
     }
 
     async fn get(&self, path: &str) -> Result<Value, ClientError> {
