@@ -832,7 +832,9 @@ async fn the_cli_runs_shows_and_cancels_as_the_api_says() {
 #[tokio::test]
 async fn two_instances_on_one_postgres_share_a_tournament() {
     common::pg::with_schema("two_instances_on_one_postgres_share_a_tournament", |url| async move {
-        let spec = json!({"name": "shared", "concurrency": 1, "seeds": (0..20).collect::<Vec<u64>>(),
+        // Enough games (160) that the second instance joins (it looks every second) before the
+        // first has played them all.
+        let spec = json!({"name": "shared", "concurrency": 1, "seeds": (0..40).collect::<Vec<u64>>(),
             "entrants": [entrant("dfs", "dfs"), entrant("greedy", "greedy")],
             "cells": [{"adversary": "grid/map@1", "params": {"map": "maze-32-32-2"}},
                       {"adversary": "grid/corridor-2@1", "params": {"q": 6}}]});
@@ -853,12 +855,12 @@ async fn two_instances_on_one_postgres_share_a_tournament() {
         assert_eq!(without_game_ids(&board_a), expected);
         let store = lowerbound::store::Store::open(&url).await.unwrap();
         let outcomes = store.tournament_outcomes(&id).await.unwrap();
-        assert_eq!(outcomes.len(), 80);
+        assert_eq!(outcomes.len(), 160);
         let mut game_ids: Vec<String> =
             outcomes.iter().map(|o| o.game.game_id.clone().unwrap()).collect();
         game_ids.sort();
         game_ids.dedup();
-        assert_eq!(game_ids.len(), 80, "one ordinary game per tournament game");
+        assert_eq!(game_ids.len(), 160, "one ordinary game per tournament game");
         assert!(outcomes.iter().all(|o| o.game.status == "finished"));
         let players: std::collections::HashSet<_> =
             outcomes.iter().map(|o| o.game.claimed_by.clone().unwrap()).collect();
@@ -866,7 +868,7 @@ async fn two_instances_on_one_postgres_share_a_tournament() {
         // No game was started twice: the database holds exactly the 80 games.
         let pool = sqlx::PgPool::connect(&url).await.unwrap();
         let (n,): (i64,) = sqlx::query_as("SELECT COUNT(*) FROM games").fetch_one(&pool).await.unwrap();
-        assert_eq!(n, 80);
+        assert_eq!(n, 160);
         pool.close().await;
         store.close().await;
         a.stop().await;
