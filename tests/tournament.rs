@@ -865,7 +865,7 @@ async fn two_instances_on_one_postgres_share_a_tournament() {
         let players: std::collections::HashSet<_> =
             outcomes.iter().map(|o| o.game.claimed_by.clone().unwrap()).collect();
         assert_eq!(players.len(), 2, "both instances played: {players:?}");
-        // No game was started twice: the database holds exactly the 80 games.
+        // No game was started twice: the database holds exactly the 160 games.
         let pool = sqlx::PgPool::connect(&url).await.unwrap();
         let (n,): (i64,) = sqlx::query_as("SELECT COUNT(*) FROM games").fetch_one(&pool).await.unwrap();
         assert_eq!(n, 160);
