@@ -305,7 +305,12 @@ async fn get_picture(
     };
     let svg = crate::render::game_svg(&live.game, &title, live.result.as_deref());
     drop(live);
-    Ok((
+    Ok(svg_response(svg))
+}
+
+/// An SVG picture as the answer: drawn from live state, so never cached.
+pub(super) fn svg_response(svg: String) -> Response {
+    (
         [
             (
                 header::CONTENT_TYPE,
@@ -315,5 +320,5 @@ async fn get_picture(
         ],
         svg,
     )
-        .into_response())
+        .into_response()
 }

@@ -7,8 +7,7 @@ use super::tournaments::tournament_error;
 use crate::game::ratio::Ratio;
 use crate::render::{PlotCell, PlotEntrant, tournament_plot_svg};
 use axum::extract::{Path, State};
-use axum::http::{HeaderValue, header};
-use axum::response::{IntoResponse, Response};
+use axum::response::Response;
 use serde_json::Value;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -95,15 +94,5 @@ async fn get_plot(
         })
         .collect();
     let svg = tournament_plot_svg(&format!("tournament {name}"), &cells, &entrants);
-    Ok((
-        [
-            (
-                header::CONTENT_TYPE,
-                HeaderValue::from_static("image/svg+xml"),
-            ),
-            (header::CACHE_CONTROL, HeaderValue::from_static("no-store")),
-        ],
-        svg,
-    )
-        .into_response())
+    Ok(super::games::svg_response(svg))
 }
