@@ -3,7 +3,6 @@
 
 use super::AppState;
 use super::problem::ApiError;
-use super::tournaments::tournament_error;
 use crate::game::ratio::Ratio;
 use crate::render::{PlotCell, PlotEntrant, tournament_plot_svg};
 use axum::extract::{Path, State};
@@ -40,16 +39,8 @@ async fn get_plot(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let summary = state
-        .tournaments
-        .summary(&id)
-        .await
-        .map_err(tournament_error)?;
-    let board = state
-        .tournaments
-        .leaderboard(&id)
-        .await
-        .map_err(tournament_error)?;
+    let summary = state.tournaments.summary(&id).await?;
+    let board = state.tournaments.leaderboard(&id).await?;
     let name = summary["name"].as_str().unwrap_or(&id).to_string();
     let mut cells: Vec<PlotCell> = summary["cells"]
         .as_array()

@@ -6,11 +6,12 @@ use super::games::bearer;
 use super::json::AppJson;
 use super::problem::ApiError;
 use crate::tournament::{TournamentError, TournamentSpec};
+use axum::Json;
 use axum::extract::{Path, Query, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
-use serde_json::json;
+use serde_json::{Value, json};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
@@ -26,16 +27,18 @@ pub fn router() -> OpenApiRouter<AppState> {
 }
 
 /// The problem a tournament operation's failure is answered with.
-pub(super) fn tournament_error(e: TournamentError) -> ApiError {
-    match e {
-        TournamentError::Invalid(detail) => ApiError::Validation(detail),
-        TournamentError::NotFound(id) => ApiError::TournamentNotFound(id),
-        e @ (TournamentError::Unauthorized | TournamentError::NotOrganiser) => {
-            ApiError::Unauthorized(e.to_string())
-        }
-        TournamentError::Store(e) => {
-            tracing::warn!(error = %e, "store failure");
-            ApiError::StoreUnavailable
+impl From<TournamentError> for ApiError {
+    fn from(e: TournamentError) -> ApiError {
+        match e {
+            TournamentError::Invalid(detail) => ApiError::Validation(detail),
+            TournamentError::NotFound(id) => ApiError::TournamentNotFound(id),
+            e @ (TournamentError::Unauthorized | TournamentError::NotOrganiser) => {
+                ApiError::Unauthorized(e.to_string())
+            }
+            TournamentError::Store(e) => {
+                tracing::warn!(error = %e, "store failure");
+                ApiError::StoreUnavailable
+            }
         }
     }
 }
@@ -50,11 +53,7 @@ async fn create_tournament(
     State(state): State<AppState>,
     AppJson(spec): AppJson<TournamentSpec>,
 ) -> Result<Response, ApiError> {
-    let created = state
-        .tournaments
-        .create(spec)
-        .await
-        .map_err(tournament_error)?;
+    let created = state.tournaments.create(spec).await?;
     let location = format!("/v1/tournaments/{}", created.id);
     let body = json!({"id": created.id, "token": created.token, "status": "running",
                       "games_total": created.games_total,
@@ -69,9 +68,9 @@ async fn create_tournament(
 /// List the tournaments, newest first.
 #[utoipa::path(get, path = "/v1/tournaments", tag = "tournaments",
     responses((status = 200, description = "`{\"tournaments\": [...]}`", body = Object)))]
-async fn list_tournaments(State(state): State<AppState>) -> Result<Response, ApiError> {
-    let rows = state.tournaments.list().await.map_err(tournament_error)?;
-    Ok(axum::Json(json!({ "tournaments": rows })).into_response())
+async fn list_tournaments(State(state): State<AppState>) -> Result<Json<Value>, ApiError> {
+    let rows = state.tournaments.list().await?;
+    Ok(Json(json!({ "tournaments": rows })))
 }
 
 /// A tournament with its entrants, cells, seeds and progress.
@@ -84,13 +83,9 @@ async fn list_tournaments(State(state): State<AppState>) -> Result<Response, Api
 async fn get_tournament(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Response, ApiError> {
-    let body = state
-        .tournaments
-        .summary(&id)
-        .await
-        .map_err(tournament_error)?;
-    Ok(axum::Json(body).into_response())
+) -> Result<Json<Value>, ApiError> {
+    let body = state.tournaments.summary(&id).await?;
+    Ok(Json(body))
 }
 
 /// The next game of a pull entrant that nobody is playing, or `{"game": null}`.
@@ -106,13 +101,9 @@ async fn next_game(
     State(state): State<AppState>,
     Path(id): Path<String>,
     headers: HeaderMap,
-) -> Result<Response, ApiError> {
-    let game = state
-        .tournaments
-        .next_game(&id, bearer(&headers))
-        .await
-        .map_err(tournament_error)?;
-    Ok(axum::Json(json!({ "game": game })).into_response())
+) -> Result<Json<Value>, ApiError> {
+    let game = state.tournaments.next_game(&id, bearer(&headers)).await?;
+    Ok(Json(json!({ "game": game })))
 }
 
 /// Every game of a tournament: its entrant, cell and seed, its state, its ordinary game, its
@@ -126,13 +117,9 @@ async fn next_game(
 async fn list_games(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Response, ApiError> {
-    let games = state
-        .tournaments
-        .games(&id)
-        .await
-        .map_err(tournament_error)?;
-    Ok(axum::Json(json!({ "games": games })).into_response())
+) -> Result<Json<Value>, ApiError> {
+    let games = state.tournaments.games(&id).await?;
+    Ok(Json(json!({ "games": games })))
 }
 
 /// Cancel a running tournament (organiser token): no game is handed out or started any more,
@@ -150,13 +137,9 @@ async fn cancel_tournament(
     State(state): State<AppState>,
     Path(id): Path<String>,
     headers: HeaderMap,
-) -> Result<Response, ApiError> {
-    let body = state
-        .tournaments
-        .cancel(&id, bearer(&headers))
-        .await
-        .map_err(tournament_error)?;
-    Ok(axum::Json(body).into_response())
+) -> Result<Json<Value>, ApiError> {
+    let body = state.tournaments.cancel(&id, bearer(&headers)).await?;
+    Ok(Json(body))
 }
 
 /// `?format=csv` for CSV.
@@ -179,11 +162,7 @@ async fn get_leaderboard(
     Path(id): Path<String>,
     Query(q): Query<LeaderboardQuery>,
 ) -> Result<Response, ApiError> {
-    let board = state
-        .tournaments
-        .leaderboard(&id)
-        .await
-        .map_err(tournament_error)?;
+    let board = state.tournaments.leaderboard(&id).await?;
     match q.format.as_deref() {
         None | Some("json") => Ok(axum::Json(board).into_response()),
         Some("csv") => Ok((
