@@ -134,8 +134,9 @@ impl TemporaryServer {
     /// Starts it and waits until it accepts connections.
     pub async fn start() -> Result<TemporaryServer, RunError> {
         let dir = tempfile::tempdir().map_err(RunError::Io)?;
+        // The file is deleted with the server, so waiting for fsync would protect nothing.
         let config = Config::new(format!(
-            "sqlite://{}?mode=rwc",
+            "sqlite://{}?mode=rwc&synchronous=off",
             dir.path().join("smoke.db").display()
         ));
         let listener = TcpListener::bind("127.0.0.1:0")
