@@ -2,6 +2,8 @@
 //! restarted on the same SQLite file. Every acknowledged move is there, every unfinished game
 //! goes on, and every result equals that of the same moves played without a crash.
 
+mod common;
+
 use lowerbound::client::strategy_for;
 use lowerbound::game::engine::{Game, GameSpec, GameStatus};
 use serde_json::{Value, json};
@@ -185,18 +187,10 @@ async fn a_killed_server_loses_no_acknowledged_move_and_finishes_every_game_alik
     for ((p, (id, token, _)), acked) in plans.iter().zip(&games).zip(&acked) {
         // Every acknowledged request is stored, exactly as sent; at most the one in flight
         // when the server died was stored without being acknowledged.
-        let replay = http
-            .get(format!("{url}/v1/games/{id}/replay"))
-            .send()
+        let stored: Vec<Value> = common::replay_lines(&http, &url, id)
             .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap();
-        let stored: Vec<Value> = replay
-            .lines()
+            .into_iter()
             .skip(1)
-            .map(|l| serde_json::from_str::<Value>(l).unwrap())
             .filter(|l| l.get("moves").is_some())
             .map(|l| l["moves"].clone())
             .collect();

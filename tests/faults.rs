@@ -11,33 +11,6 @@ use reqwest::Method;
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
 
-async fn snapshot(app: &TestApp, game: &Value) -> Value {
-    let (st, _, body) = app
-        .get(&format!("/v1/games/{}", game["id"].as_str().unwrap()))
-        .await;
-    assert_eq!(st, 200, "{body}");
-    body
-}
-
-async fn replay_lines(app: &TestApp, game: &Value) -> Vec<Value> {
-    let text = app
-        .http
-        .get(format!(
-            "{}/v1/games/{}/replay",
-            app.url,
-            game["id"].as_str().unwrap()
-        ))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
-    text.lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
-
 async fn retry_after(app: &TestApp, game: &Value, seq: u64, moves: &str) -> String {
     let res = app
         .http
@@ -71,7 +44,7 @@ async fn a_failing_store_refuses_moves_with_503_and_play_resumes_when_it_recover
         .create("grid/map@1", json!({"rows": ["S...", "...."]}))
         .await;
     assert_eq!(app.moves(&game, 0, json!("E")).await.0, 200);
-    let before = snapshot(&app, &game).await;
+    let before = app.snapshot(&game).await;
     switch.fail_writes(true);
     // HTTP: refused, nothing applied, the retry hint present.
     let p = assert_problem(
@@ -87,7 +60,7 @@ async fn a_failing_store_refuses_moves_with_503_and_play_resumes_when_it_recover
         "{p}"
     );
     assert_eq!(retry_after(&app, &game, 1, "EE").await, "1");
-    assert_eq!(snapshot(&app, &game).await, before);
+    assert_eq!(app.snapshot(&game).await, before);
     // Creating a game needs the store too.
     let resp = app
         .call(
@@ -114,7 +87,7 @@ async fn a_failing_store_refuses_moves_with_503_and_play_resumes_when_it_recover
     };
     assert_eq!(reply["problem"]["code"], "store_unavailable", "{reply}");
     assert_eq!(reply["problem"]["status"], 503, "{reply}");
-    assert_eq!(snapshot(&app, &game).await, before);
+    assert_eq!(app.snapshot(&game).await, before);
     // Recovery: the very request that failed now goes through, once.
     switch.fail_writes(false);
     ws.send(Message::text(frame)).await.unwrap();
@@ -129,10 +102,10 @@ async fn a_failing_store_refuses_moves_with_503_and_play_resumes_when_it_recover
     let (st, _, again) = app.moves(&game, 1, json!("EE")).await;
     assert_eq!(st, 200, "{again}");
     assert_eq!(again["seq"], 2, "the retry is answered, not applied twice");
-    let lines = replay_lines(&app, &game).await;
+    let lines = app.replay_lines(game["id"].as_str().unwrap()).await;
     let moves: Vec<&Value> = lines[1..].iter().map(|l| &l["moves"]).collect();
     assert_eq!(moves, [&json!("E"), &json!("EE")]);
-    assert_eq!(snapshot(&app, &game).await["position"], json!([3, 0]));
+    assert_eq!(app.snapshot(&game).await["position"], json!([3, 0]));
     app.stop().await;
 }
 
@@ -143,12 +116,12 @@ async fn a_read_only_sqlite_file_refuses_moves_and_the_game_resumes_when_writabl
     let app = TestApp::start_on(db.clone()).await;
     let game = app.create("grid/corridor-2@1", json!({"q": 4})).await;
     assert_eq!(app.moves(&game, 0, json!("E")).await.0, 200);
-    let before = snapshot(&app, &game).await;
+    let before = app.snapshot(&game).await;
     app.stop().await;
     // The same file opened read-only: reads work, writes cannot. (File permissions would
     // not stop a root process, so the server is told to open it read-only.)
     let ro = TestApp::start_with_url(format!("sqlite://{}?mode=ro", db.display())).await;
-    assert_eq!(snapshot(&ro, &game).await, before);
+    assert_eq!(ro.snapshot(&game).await, before);
     for _ in 0..2 {
         let p = assert_problem(
             &ro.moves(&game, 1, json!("E")).await,
@@ -157,12 +130,12 @@ async fn a_read_only_sqlite_file_refuses_moves_and_the_game_resumes_when_writabl
         );
         assert!(p["detail"].as_str().unwrap().contains("retry"), "{p}");
         assert_eq!(retry_after(&ro, &game, 1, "E").await, "1");
-        assert_eq!(snapshot(&ro, &game).await, before, "the game changed");
+        assert_eq!(ro.snapshot(&game).await, before, "the game changed");
     }
     ro.stop().await;
     // Writable again: the refused move is the next one, accepted.
     let rw = TestApp::start_on(db).await;
-    assert_eq!(snapshot(&rw, &game).await, before);
+    assert_eq!(rw.snapshot(&game).await, before);
     let (st, _, body) = rw.moves(&game, 1, json!("E")).await;
     assert_eq!(st, 200, "{body}");
     assert_eq!(body["seq"], 2);

@@ -150,18 +150,7 @@ fn path(route: usize, id: &str) -> String {
 async fn assert_consistent(app: &TestApp, games: &[Value]) {
     for g in games {
         let id = g["id"].as_str().unwrap();
-        let replay = app
-            .http
-            .get(format!("{}/v1/games/{id}/replay", app.url))
-            .send()
-            .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap();
-        let mut lines = replay
-            .lines()
-            .map(|l| serde_json::from_str::<Value>(l).unwrap());
+        let mut lines = app.replay_lines(id).await.into_iter();
         let header = lines.next().unwrap();
         let spec = GameSpec {
             adversary: header["adversary"].as_str().unwrap().into(),

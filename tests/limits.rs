@@ -13,14 +13,6 @@ use std::time::{Duration, Instant};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio_tungstenite::tungstenite::Message;
 
-async fn snapshot(app: &TestApp, game: &Value) -> Value {
-    let (st, _, body) = app
-        .get(&format!("/v1/games/{}", game["id"].as_str().unwrap()))
-        .await;
-    assert_eq!(st, 200, "{body}");
-    body
-}
-
 fn no_rate_limits() -> Limits {
     Limits {
         requests_per_second: 0,
@@ -33,7 +25,7 @@ fn no_rate_limits() -> Limits {
 async fn line_requests_over_the_command_or_digit_limit_change_nothing() {
     let app = TestApp::start().await;
     let game = app.create("line/door@1", json!({})).await;
-    let before = snapshot(&app, &game).await;
+    let before = app.snapshot(&game).await;
     let step = json!({"dir": "+", "length": "1"});
     let too_many = Value::Array(vec![step.clone(); 1001]);
     let digits = |n: usize| json!([{"dir": "+", "length": "1".repeat(n)}]);
@@ -41,7 +33,7 @@ async fn line_requests_over_the_command_or_digit_limit_change_nothing() {
         let resp = app.moves(&game, 0, moves).await;
         let p = assert_problem(&resp, 400, "validation_failed");
         assert!(p["detail"].as_str().unwrap().len() > 20, "{p}");
-        assert_eq!(snapshot(&app, &game).await, before);
+        assert_eq!(app.snapshot(&game).await, before);
     }
     // At the limits themselves the request is taken.
     let (st, _, body) = app.moves(&game, 0, digits(64)).await;
@@ -60,8 +52,8 @@ async fn requests_over_the_rate_get_429_with_retry_after_and_change_nothing() {
     })
     .await;
     let game = app.create("grid/map@1", json!({"rows": ["S.."]})).await; // 1
-    let before = snapshot(&app, &game).await; // 2
-    assert_eq!(snapshot(&app, &game).await, before); // 3
+    let before = app.snapshot(&game).await; // 2
+    assert_eq!(app.snapshot(&game).await, before); // 3
     let resp = app.moves(&game, 0, json!("E")).await; // over the burst
     let p = assert_problem(&resp, 429, "rate_limited");
     assert!(p["retry_after"].as_u64().is_some_and(|s| s >= 1), "{p}");
@@ -80,7 +72,7 @@ async fn requests_over_the_rate_get_429_with_retry_after_and_change_nothing() {
     assert!((1..=2).contains(&retry), "Retry-After {retry}");
     // After the wait the client is served again, and the refused move was never applied.
     tokio::time::sleep(Duration::from_millis(1100)).await;
-    let after = snapshot(&app, &game).await;
+    let after = app.snapshot(&game).await;
     assert_eq!(after["seq"], 0);
     assert_eq!(after, before);
     app.stop().await;
@@ -179,7 +171,7 @@ async fn websocket_messages_over_the_rate_are_refused_and_apply_nothing() {
             .as_u64()
             .is_some_and(|s| s >= 1)
     );
-    assert_eq!(snapshot(&app, &game).await["seq"], 2);
+    assert_eq!(app.snapshot(&game).await["seq"], 2);
     // The socket stays open and, after the wait, plays on.
     tokio::time::sleep(Duration::from_millis(1100)).await;
     ws.send(Message::text(
@@ -303,7 +295,7 @@ async fn a_client_dripping_its_headers_is_cut_off() {
 async fn a_client_dripping_its_body_gets_408_and_its_move_is_not_applied() {
     let app = TestApp::start_with_limits(slow_limits()).await;
     let game = app.create("grid/map@1", json!({"rows": ["S.."]})).await;
-    let before = snapshot(&app, &game).await;
+    let before = app.snapshot(&game).await;
     let addr = app.url.trim_start_matches("http://").to_string();
     let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();
     let body = json!({"seq": 0, "moves": "E"}).to_string();
@@ -333,7 +325,7 @@ async fn a_client_dripping_its_body_gets_408_and_its_move_is_not_applied() {
         "{:?}",
         started.elapsed()
     );
-    assert_eq!(snapshot(&app, &game).await, before);
+    assert_eq!(app.snapshot(&game).await, before);
     app.stop().await;
 }
 

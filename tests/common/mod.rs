@@ -22,6 +22,20 @@ pub struct TestApp {
 }
 
 impl TestApp {
+    /// `GET /v1/games/{id}` of a game as its creation reply names it; asserts a 200.
+    pub async fn snapshot(&self, game: &Value) -> Value {
+        let (status, _, body) = self
+            .get(&format!("/v1/games/{}", game["id"].as_str().unwrap()))
+            .await;
+        assert_eq!(status, 200, "{body}");
+        body
+    }
+
+    /// The decoded lines of a game's replay (the header, then one per stored move request).
+    pub async fn replay_lines(&self, id: &str) -> Vec<Value> {
+        replay_lines(&self.http, &self.url, id).await
+    }
+
     /// A server on a fresh temporary database.
     pub async fn start() -> TestApp {
         let dir = tempfile::tempdir().expect("a temporary directory");
@@ -167,4 +181,20 @@ pub fn assert_problem(resp: &(u16, String, Value), status: u16, code: &str) -> V
         assert!(body[k].is_string(), "problem lacks {k}: {body}");
     }
     body.clone()
+}
+
+/// The decoded lines of `GET {url}/v1/games/{id}/replay`: the header, then one per stored
+/// move request.
+pub async fn replay_lines(http: &reqwest::Client, url: &str, id: &str) -> Vec<Value> {
+    let text = http
+        .get(format!("{url}/v1/games/{id}/replay"))
+        .send()
+        .await
+        .expect("the replay is answered")
+        .text()
+        .await
+        .expect("the replay has a body");
+    text.lines()
+        .map(|l| serde_json::from_str(l).expect("every replay line is JSON"))
+        .collect()
 }
