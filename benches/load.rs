@@ -36,6 +36,10 @@ const CORRIDOR_Q: u64 = 200_000;
 /// Moves per frame in the batched WebSocket run (the protocol's most per request).
 const BATCH: usize = 4096;
 
+/// Frames in flight per socket in the pipelined WebSocket run (the server answers the frames
+/// waiting on a socket together, after one group commit).
+const WINDOW: usize = 16;
+
 struct Options {
     seconds: f64,
     connections: usize,
@@ -72,6 +76,36 @@ struct Run {
     moves: u64,
     elapsed: Duration,
     latency: Histogram<u64>,
+    /// CPU time of the load generator's thread and of the whole process during the run.
+    cpu: Option<(Duration, Duration)>,
+}
+
+/// User + system CPU time from a `/proc/.../stat` file (Linux; `None` elsewhere).
+fn cpu_time(stat: &str) -> Option<Duration> {
+    let text = std::fs::read_to_string(stat).ok()?;
+    // The fields after the command name (which is in parentheses and may hold spaces).
+    let fields: Vec<&str> = text.rsplit_once(')')?.1.split_whitespace().collect();
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    // The kernel reports clock ticks of 1/100 s (USER_HZ) on every usual Linux.
+    Some(Duration::from_millis(ticks * 10))
+}
+
+/// CPU times (this thread, the process) so far.
+fn cpu_now() -> Option<(Duration, Duration)> {
+    Some((
+        cpu_time("/proc/thread-self/stat")?,
+        cpu_time("/proc/self/stat")?,
+    ))
+}
+
+/// Runs `run` on the client runtime, measuring the CPU the generator and the server took.
+fn measured(client: &tokio::runtime::Runtime, run: impl std::future::Future<Output = Run>) -> Run {
+    let before = cpu_now();
+    let mut result = client.block_on(run);
+    result.cpu = before
+        .zip(cpu_now())
+        .map(|((t0, p0), (t1, p1))| (t1 - t0, p1 - p0));
+    result
 }
 
 impl Run {
@@ -97,6 +131,7 @@ fn merge(parts: Vec<(u64, u64, Histogram<u64>)>, elapsed: Duration) -> Run {
         moves,
         elapsed,
         latency,
+        cpu: None,
     }
 }
 
@@ -251,14 +286,16 @@ async fn http_run(
     merge(parts, start.elapsed())
 }
 
-/// `connections` WebSockets, each sending one frame of `batch` moves of its own game, waiting
-/// for the reply, and again, for `seconds` (bounded: one frame in flight per socket).
+/// `connections` WebSockets, each sending frames of `batch` moves of its own game for
+/// `seconds`, with at most `window` frames in flight (sent, reply not yet read) per socket:
+/// bounded, so the server is never asked more than `connections * window` at once.
 async fn ws_run(
     addr: SocketAddr,
     games: &[(String, String)],
     walk: &Arc<Vec<Dir>>,
     seconds: f64,
     batch: usize,
+    window: usize,
 ) -> Run {
     let deadline = Instant::now() + Duration::from_secs_f64(seconds);
     let start = Instant::now();
@@ -269,12 +306,25 @@ async fn ws_run(
             let url = format!("ws://{addr}/v1/games/{id}/ws?token={token}");
             let (mut socket, _) = tokio_tungstenite::connect_async(url).await.unwrap();
             let mut h = Histogram::<u64>::new(3).unwrap();
-            let (mut seq, mut moves) = (0u64, 0usize);
-            while Instant::now() < deadline && moves + batch <= walk.len() {
-                let letters = moves_to_string(&walk[moves..moves + batch]);
-                let frame = format!(r#"{{"type":"move","seq":{seq},"moves":"{letters}"}}"#);
-                let t = Instant::now();
-                socket.send(Message::text(frame)).await.unwrap();
+            let (mut sent, mut answered) = (0u64, 0u64);
+            let mut in_flight = std::collections::VecDeque::new();
+            loop {
+                // Top the window up while there is time and walk left.
+                while in_flight.len() < window
+                    && Instant::now() < deadline
+                    && (sent as usize + 1) * batch <= walk.len()
+                {
+                    let from = sent as usize * batch;
+                    let letters = moves_to_string(&walk[from..from + batch]);
+                    let frame = format!(r#"{{"type":"move","seq":{sent},"moves":"{letters}"}}"#);
+                    socket.feed(Message::text(frame)).await.unwrap();
+                    in_flight.push_back(Instant::now());
+                    sent += 1;
+                }
+                socket.flush().await.unwrap();
+                let Some(t) = in_flight.pop_front() else {
+                    break;
+                };
                 let reply = loop {
                     match socket.next().await.unwrap().unwrap() {
                         Message::Text(text) => break text,
@@ -286,11 +336,10 @@ async fn ws_run(
                     reply.as_str().contains(r#""type":"observation""#),
                     "{reply}"
                 );
-                seq += 1;
-                moves += batch;
+                answered += 1;
             }
             let _ = socket.close(None).await;
-            (seq, moves as u64, h)
+            (answered, answered * batch as u64, h)
         }));
     }
     let mut parts = Vec::new();
@@ -305,8 +354,20 @@ fn row(name: &str, run: &Run, ceiling: Option<&Run>) {
     let ratio = ceiling
         .map(|c| format!("{:.0}%", 100.0 * rate / c.per_second(c.requests)))
         .unwrap_or_else(|| "-".into());
+    // Cores busy on average: the load generator's thread, and the rest of the process (the
+    // server's runtime, SQLite's writer).
+    let (client_cores, server_cores) = run
+        .cpu
+        .map(|(client, process)| {
+            let secs = run.elapsed.as_secs_f64();
+            (
+                format!("{:.2}", client.as_secs_f64() / secs),
+                format!("{:.2}", process.saturating_sub(client).as_secs_f64() / secs),
+            )
+        })
+        .unwrap_or_else(|| ("-".into(), "-".into()));
     println!(
-        "| {name} | {:.0} | {:.0} | {ratio} | {:.0} | {:.0} | {:.0} |",
+        "| {name} | {:.0} | {:.0} | {ratio} | {:.0} | {:.0} | {:.0} | {client_cores} | {server_cores} |",
         rate,
         run.per_second(run.moves),
         run.micros(0.5),
@@ -360,18 +421,27 @@ fn main() {
             o.connections, o.seconds
         );
         println!();
-        println!("| run | requests/s | moves/s | of ceiling | p50 us | p99 us | p99.9 us |");
-        println!("|---|---|---|---|---|---|---|");
+        println!(
+            "| run | requests/s | moves/s | of ceiling | p50 us | p99 us | p99.9 us | generator cores | server cores |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|");
         let games = games_for(o.connections);
-        let ceiling = client.block_on(http_run(addr, &games, &walk, o.seconds, true));
+        let ceiling = measured(&client, http_run(addr, &games, &walk, o.seconds, true));
         row("HTTP trivial handler (ceiling)", &ceiling, None);
-        let moves = client.block_on(http_run(addr, &games, &walk, o.seconds, false));
+        let moves = measured(&client, http_run(addr, &games, &walk, o.seconds, false));
         row("HTTP single move", &moves, Some(&ceiling));
         let games = games_for(o.connections);
-        let single = client.block_on(ws_run(addr, &games, &walk, o.seconds, 1));
+        let single = measured(&client, ws_run(addr, &games, &walk, o.seconds, 1, 1));
         row("WebSocket single-move frames", &single, None);
         let games = games_for(o.connections);
-        let batched = client.block_on(ws_run(addr, &games, &walk, o.seconds, BATCH));
+        let pipelined = measured(&client, ws_run(addr, &games, &walk, o.seconds, 1, WINDOW));
+        row(
+            &format!("WebSocket single-move frames, {WINDOW} in flight per socket"),
+            &pipelined,
+            None,
+        );
+        let games = games_for(o.connections);
+        let batched = measured(&client, ws_run(addr, &games, &walk, o.seconds, BATCH, 1));
         row(
             &format!("WebSocket frames of {BATCH} moves"),
             &batched,

@@ -7,6 +7,7 @@
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::engine::{Game, GameSpec};
 use lowerbound::game::grid::{Dir, GridGame, GridStatus, moves_to_string};
+use lowerbound::live::write_observation;
 use lowerbound::strategy::{Dfs, play_grid};
 use serde_json::{Value, json};
 use std::hint::black_box;
@@ -37,7 +38,8 @@ fn measured_engine_corridor(game: &mut GridGame, walk: &[Dir]) {
 }
 
 /// What a single-move request costs lowerbound's own code (no network, no store): parse
-/// the `moves` string, apply it, build the observation JSON and serialise it.
+/// the `moves` string, apply it, and serialise the observation straight from the reveal list
+/// (as the server's reply does, `lowerbound::live::write_observation`).
 #[inline(never)]
 fn measured_request_path(game: &mut Game, letters: &[Value]) -> usize {
     let mut bytes = 0;
@@ -45,8 +47,9 @@ fn measured_request_path(game: &mut Game, letters: &[Value]) -> usize {
         let parsed = game.parse_moves(moves).unwrap();
         let applied = game.apply(&parsed);
         assert!(applied.illegal.is_none());
-        let observation = game.take_observation();
-        bytes += serde_json::to_vec(&observation).unwrap().len();
+        let mut body = Vec::with_capacity(160);
+        write_observation(game, &mut body);
+        bytes += body.len();
     }
     bytes
 }

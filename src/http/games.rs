@@ -5,7 +5,7 @@ use super::json::AppJson;
 use super::problem::ApiError;
 use crate::game::adversary::SetupError;
 use crate::game::engine::GameStatus;
-use crate::live::{CreateError, MoveError, MoveReply};
+use crate::live::{CreateError, EncodedReply, MoveError};
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -153,12 +153,20 @@ async fn post_moves(
 ) -> Result<Response, ApiError> {
     let reply = state
         .live
-        .apply_moves(&id, bearer(&headers), req.seq, req.moves)
+        .apply_moves_encoded(&id, bearer(&headers), req.seq, req.moves)
         .await
         .map_err(move_error)?;
     match reply {
-        MoveReply::Ok(body) => Ok(axum::Json(body).into_response()),
-        MoveReply::Illegal { detail, fields } => Err(ApiError::IllegalMove { detail, fields }),
+        // The body was serialised once when the move was applied; sent as it is.
+        EncodedReply::Ok(body) => Ok((
+            [(
+                header::CONTENT_TYPE,
+                HeaderValue::from_static("application/json"),
+            )],
+            body,
+        )
+            .into_response()),
+        EncodedReply::Illegal { detail, fields } => Err(ApiError::IllegalMove { detail, fields }),
     }
 }
 

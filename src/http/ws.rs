@@ -3,10 +3,11 @@
 use super::AppState;
 use super::games::move_error;
 use super::problem::ApiError;
-use crate::live::MoveReply;
+use crate::live::EncodedReply;
 use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, Query, State};
 use axum::response::Response;
+use futures_util::{FutureExt, SinkExt};
 use serde::Deserialize;
 use serde_json::{Value, json};
 
@@ -121,71 +122,149 @@ async fn serve_socket(state: AppState, id: String, token: String, mut socket: We
         };
         last_heard = tokio::time::Instant::now();
         pinged = false;
-        if let Message::Close(_) = message {
-            return;
+        // Every frame already waiting joins this one: their moves are applied in order and
+        // stored by one group commit, and the replies go out in order after it.
+        let mut batch = Batch::default();
+        let mut next = Some(message);
+        let mut open = true;
+        while let Some(message) = next.take() {
+            match message {
+                Message::Close(_) => {
+                    open = false;
+                    break;
+                }
+                Message::Ping(_) | Message::Pong(_) => {}
+                message => batch.push(refusal(&state, rate.as_ref(), message)),
+            }
+            if batch.slots.len() < MAX_FRAMES_PER_BATCH {
+                next = match socket.recv().now_or_never() {
+                    Some(Some(Ok(message))) => Some(message),
+                    // The stream ended or failed: answer what came before it, then stop.
+                    Some(_) => {
+                        open = false;
+                        None
+                    }
+                    None => None,
+                };
+            }
         }
-        if let Message::Ping(_) | Message::Pong(_) = message {
-            continue;
-        }
-        if let Some(Err(not_until)) = rate.as_ref().map(|r| r.check()) {
-            use governor::clock::{Clock, DefaultClock};
-            let wait = not_until.wait_time_from(DefaultClock::default().now());
-            let retry_after = super::limits::retry_after_secs(wait);
-            let refused = error_frame(&ApiError::RateLimited {
-                detail: format!(
-                    "this socket sends more than {} messages per second; nothing was applied, \
-                     wait {retry_after} s",
-                    state.limits.ws_messages_per_second
-                ),
-                retry_after,
-            });
-            if socket
-                .send(Message::Text(refused.to_string().into()))
-                .await
-                .is_err()
-            {
+        for reply in batch.answer(&state, &id, &token).await {
+            if socket.feed(Message::Text(reply.into())).await.is_err() {
                 return;
             }
-            continue;
         }
-        let reply = match message {
-            Message::Text(text) => answer(&state, &id, &token, text.as_str()).await,
-            _ => error_frame(&ApiError::UnsupportedMediaType(
-                "frames must be text frames holding JSON".into(),
-            )),
-        };
-        if socket
-            .send(Message::Text(reply.to_string().into()))
-            .await
-            .is_err()
-        {
+        if socket.flush().await.is_err() || !open {
             return;
         }
     }
 }
 
-async fn answer(state: &AppState, id: &str, token: &str, text: &str) -> Value {
-    let frame: ClientFrame = match serde_json::from_str(text) {
-        Ok(f) => f,
-        Err(e) => {
-            return error_frame(&ApiError::Validation(format!(
-                "a frame must be {{\"type\": \"move\", \"seq\": k, \"moves\": M}}: {e}"
-            )));
+/// The most frames answered together (a bound on the memory one socket's batch holds).
+const MAX_FRAMES_PER_BATCH: usize = 256;
+
+/// What becomes of one client frame: its reply is known already (a refusal), or it is the
+/// `i`-th move request of the batch.
+enum Slot {
+    Answered(String),
+    Move(usize),
+}
+
+/// The frames read together, in order, and their move requests.
+#[derive(Default)]
+struct Batch {
+    slots: Vec<Slot>,
+    moves: Vec<(u64, Value)>,
+}
+
+impl Batch {
+    fn push(&mut self, frame: Result<(u64, Value), String>) {
+        match frame {
+            Ok(request) => {
+                self.slots.push(Slot::Move(self.moves.len()));
+                self.moves.push(request);
+            }
+            Err(refused) => self.slots.push(Slot::Answered(refused)),
         }
+    }
+
+    /// Applies the move requests (one group commit) and gives every frame's reply in order.
+    async fn answer(self, state: &AppState, id: &str, token: &str) -> Vec<String> {
+        let replies = if self.moves.is_empty() {
+            Vec::new()
+        } else {
+            state
+                .live
+                .apply_move_batch(id, Some(token), self.moves)
+                .await
+        };
+        let mut replies: Vec<Option<String>> =
+            replies.into_iter().map(|r| Some(reply_frame(r))).collect();
+        self.slots
+            .into_iter()
+            .map(|slot| match slot {
+                Slot::Answered(frame) => frame,
+                Slot::Move(i) => replies[i].take().expect("one reply per move request"),
+            })
+            .collect()
+    }
+}
+
+/// A frame's move request, or the error frame refusing it (over the rate, not text, not a
+/// move frame).
+fn refusal(
+    state: &AppState,
+    rate: Option<&MessageRate>,
+    message: Message,
+) -> Result<(u64, Value), String> {
+    if let Some(Err(not_until)) = rate.map(|r| r.check()) {
+        use governor::clock::{Clock, DefaultClock};
+        let wait = not_until.wait_time_from(DefaultClock::default().now());
+        let retry_after = super::limits::retry_after_secs(wait);
+        return Err(error_frame(&ApiError::RateLimited {
+            detail: format!(
+                "this socket sends more than {} messages per second; nothing was applied, \
+                 wait {retry_after} s",
+                state.limits.ws_messages_per_second
+            ),
+            retry_after,
+        }));
+    }
+    let Message::Text(text) = message else {
+        return Err(error_frame(&ApiError::UnsupportedMediaType(
+            "frames must be text frames holding JSON".into(),
+        )));
     };
-    let ClientFrame::Move { seq, moves } = frame;
-    match state.live.apply_moves(id, Some(token), seq, moves).await {
-        Ok(MoveReply::Ok(mut body)) => {
-            body["type"] = json!("observation");
-            body
-        }
-        Ok(MoveReply::Illegal { detail, fields }) => {
+    match serde_json::from_str(text.as_str()) {
+        Ok(ClientFrame::Move { seq, moves }) => Ok((seq, moves)),
+        Err(e) => Err(error_frame(&ApiError::Validation(format!(
+            "a frame must be {{\"type\": \"move\", \"seq\": k, \"moves\": M}}: {e}"
+        )))),
+    }
+}
+
+/// The server frame answering one move request.
+fn reply_frame(reply: Result<EncodedReply, crate::live::MoveError>) -> String {
+    match reply {
+        Ok(EncodedReply::Ok(body)) => observation_frame(&body),
+        Ok(EncodedReply::Illegal { detail, fields }) => {
             error_frame(&ApiError::IllegalMove { detail, fields })
         }
         Err(e) => error_frame(&move_error(e)),
     }
 }
 
-fn error_frame(e: &ApiError) -> Value {
-    json!({"type": "error", "problem": e.to_problem()})
+/// `{"type": "observation", ...the move reply...}` from the reply's serialised body: `type`
+/// goes last, where a JSON object with sorted keys has it.
+fn observation_frame(body: &[u8]) -> String {
+    let inner = body
+        .strip_suffix(b"}")
+        .expect("a move reply is a JSON object");
+    let mut frame = String::with_capacity(body.len() + 24);
+    frame.push_str(std::str::from_utf8(inner).expect("serialised JSON is UTF-8"));
+    frame.push_str(r#","type":"observation"}"#);
+    frame
+}
+
+fn error_frame(e: &ApiError) -> String {
+    json!({"type": "error", "problem": e.to_problem()}).to_string()
 }

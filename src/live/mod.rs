@@ -8,7 +8,9 @@
 use crate::game::adversary::SetupError;
 use crate::game::engine::{Game, GameSpec, GameStatus};
 use crate::store::{Ending, FaultSwitch, GameRecord, MoveRecord, Store, StoreError};
+use axum::body::Bytes;
 use rand::RngCore;
+use serde::Serialize;
 use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
@@ -16,7 +18,23 @@ use std::net::IpAddr;
 use std::sync::{Arc, Mutex};
 use subtle::ConstantTimeEq;
 
-/// A reply to a move request, kept so that a retried request gets the very same answer.
+/// A reply to a move request as the server sends it: the `200` body already serialised
+/// (built once, straight from the game's observation; the retry cache keeps these bytes).
+#[derive(Clone, Debug, PartialEq)]
+pub enum EncodedReply {
+    /// `200`: the moves were applied; the JSON body
+    /// `{"applied", "observation", "result"?, "seq", "status"}`.
+    Ok(Bytes),
+    /// `422 illegal_move`: a prefix was applied; the problem's extension fields.
+    Illegal {
+        /// A sentence for people.
+        detail: String,
+        /// `applied`, `index`, `reason`, `seq`, `observation`.
+        fields: Value,
+    },
+}
+
+/// A reply to a move request as a JSON value (for callers inside the server that read it).
 #[derive(Clone, Debug, PartialEq)]
 pub enum MoveReply {
     /// `200`: the moves were applied.
@@ -73,7 +91,7 @@ pub struct LiveGame {
     pub result: Option<Arc<Value>>,
     token_hash: [u8; 32],
     /// The last accepted request (`seq`, moves) and its reply.
-    last: Option<(u64, Value, MoveReply)>,
+    last: Option<(u64, Value, EncodedReply)>,
     /// The creating client's claim on one of its running games, given back when this game
     /// leaves memory (it ended, or a store failure evicted it).
     _slot: Option<ClientSlot>,
@@ -333,96 +351,120 @@ impl LiveGames {
         seq: u64,
         moves: Value,
     ) -> Result<MoveReply, MoveError> {
+        Ok(
+            match self.apply_moves_encoded(id, token, seq, moves).await? {
+                EncodedReply::Ok(body) => MoveReply::Ok(
+                    serde_json::from_slice(&body).expect("a reply the server serialised parses"),
+                ),
+                EncodedReply::Illegal { detail, fields } => MoveReply::Illegal { detail, fields },
+            },
+        )
+    }
+
+    /// [`LiveGames::apply_moves`] with the reply as the server sends it (the HTTP and
+    /// WebSocket routes): the `200` body serialised once, no JSON value built.
+    pub async fn apply_moves_encoded(
+        self: &Arc<Self>,
+        id: &str,
+        token: Option<&str>,
+        seq: u64,
+        moves: Value,
+    ) -> Result<EncodedReply, MoveError> {
+        let mut replies = self.apply_move_batch(id, token, vec![(seq, moves)]).await;
+        replies.pop().expect("one reply per request")
+    }
+
+    /// Applies several move requests of one game in order (a WebSocket's frames that arrived
+    /// together) under one hold of the game and one store write: one group commit makes them
+    /// all durable, and every reply comes only after that. Each request gets the reply it
+    /// would get alone. Should the write fail, the requests it would have stored, and those
+    /// answered after them, get the store's error, and the game leaves memory (it is rebuilt
+    /// from the store), so memory is never ahead of what was acknowledged.
+    ///
+    /// The work runs as a task of its own, so a client that disconnects while its moves are
+    /// being stored cannot stop it half-way: the game in memory and the store always end up
+    /// agreeing, and a retry is answered from the last reply, never applied twice.
+    pub async fn apply_move_batch(
+        self: &Arc<Self>,
+        id: &str,
+        token: Option<&str>,
+        requests: Vec<(u64, Value)>,
+    ) -> Vec<Result<EncodedReply, MoveError>> {
         let this = Arc::clone(self);
         let (id, token) = (id.to_string(), token.map(str::to_string));
         let task = tokio::spawn(async move {
-            this.apply_moves_to_completion(&id, token.as_deref(), seq, moves)
+            this.apply_batch_to_completion(&id, token.as_deref(), requests)
                 .await
         });
         match task.await {
-            Ok(reply) => reply,
+            Ok(replies) => replies,
             // A panic stays a panic (answered 500 by the catch-panic layer, as before).
             Err(e) if e.is_panic() => std::panic::resume_unwind(e.into_panic()),
             Err(_) => unreachable!("the move task is never aborted"),
         }
     }
 
-    async fn apply_moves_to_completion(
+    async fn apply_batch_to_completion(
         &self,
         id: &str,
         token: Option<&str>,
-        seq: u64,
-        moves: Value,
-    ) -> Result<MoveReply, MoveError> {
-        let Some(handle) = self.get(id).await? else {
-            return Err(MoveError::NotFound(id.to_string()));
+        requests: Vec<(u64, Value)>,
+    ) -> Vec<Result<EncodedReply, MoveError>> {
+        let n = requests.len();
+        let handle = match self.get(id).await {
+            Ok(Some(handle)) => handle,
+            Ok(None) => {
+                return (0..n)
+                    .map(|_| Err(MoveError::NotFound(id.into())))
+                    .collect();
+            }
+            Err(e) => return fail_each(e, n),
         };
         let mut live = handle.lock().await;
-        let authorised = token.is_some_and(|t| live.token_matches(t));
-        if !authorised {
-            return Err(MoveError::Unauthorized);
+        let mut records = Vec::new();
+        // For each reply, how many of `records` it depends on (its request's and earlier ones).
+        let mut replies = Vec::with_capacity(n);
+        for (seq, moves) in requests {
+            let reply = apply_one(&mut live, token, seq, moves, &mut records);
+            replies.push((reply, records.len()));
         }
-        if let Some((last_seq, last_moves, reply)) = &live.last
-            && *last_seq == seq
-            && *last_moves == moves
-        {
-            return Ok(reply.clone());
+        if records.is_empty() {
+            return replies.into_iter().map(|(r, _)| r).collect();
         }
-        if live.game.status() != GameStatus::Running {
-            return Err(MoveError::Finished(live.game.status().as_str()));
-        }
-        if seq != live.seq {
-            return Err(MoveError::SeqMismatch {
-                got: seq,
-                expected: live.seq,
-            });
-        }
-        let parsed = live.game.parse_moves(&moves).map_err(MoveError::Invalid)?;
-        let applied = live.game.apply(&parsed);
-        if applied.applied == 0 {
-            // Nothing changed: the request is not accepted and not logged.
-            let observation = live.game.take_observation();
-            let illegal = applied
-                .illegal
-                .expect("an empty batch is rejected when parsed");
-            return Ok(MoveReply::Illegal {
-                detail: illegal.detail,
-                fields: json!({"applied": 0, "index": illegal.index, "reason": illegal.reason,
-                               "seq": live.seq, "observation": observation}),
-            });
-        }
-        let status = live.game.status();
-        let result = (status != GameStatus::Running)
-            .then(|| live.game.result())
-            .flatten();
-        let record = MoveRecord {
-            seq,
-            moves: moves.clone(),
-            applied: applied.applied as u64,
-        };
-        let ending = result.as_ref().map(|r| Ending {
-            status,
-            result: r.clone(),
-        });
+        let ended = live.game.status() != GameStatus::Running;
         let appended = match self.check_faults() {
-            Ok(()) => self.store.append_move(id, &record, ending.as_ref()).await,
-            Err(e) => Err(e),
+            Ok(()) => self.store.append_moves(id, &records).await,
+            Err(e) => Err((0, e)),
         };
-        if let Err(e) = appended {
-            // The game in memory is ahead of the store: drop it, so the next request rebuilds
-            // it from what was acknowledged.
-            drop(live);
-            self.lock_map().remove(id);
-            return Err(MoveError::Store(e));
+        match appended {
+            Ok(()) => {
+                if ended {
+                    self.lock_map().remove(id);
+                }
+                replies.into_iter().map(|(r, _)| r).collect()
+            }
+            Err((durable, e)) => {
+                // The game in memory is ahead of the store: drop it, so the next request
+                // rebuilds it from what was acknowledged.
+                drop(live);
+                self.lock_map().remove(id);
+                let message = e.to_string();
+                let mut first = Some(e);
+                replies
+                    .into_iter()
+                    .map(|(reply, depends_on)| {
+                        if depends_on <= durable {
+                            return reply;
+                        }
+                        Err(MoveError::Store(
+                            first
+                                .take()
+                                .unwrap_or_else(|| StoreError::Shared(message.clone())),
+                        ))
+                    })
+                    .collect()
+            }
         }
-        live.seq += 1;
-        live.result = result.map(Arc::new);
-        let reply = build_reply(&mut live, applied);
-        live.last = Some((seq, moves, reply.clone()));
-        if live.game.status() != GameStatus::Running {
-            self.lock_map().remove(id);
-        }
-        Ok(reply)
     }
 
     /// Gives game `id` a fresh move token and returns it (`None` if there is no such game):
@@ -462,19 +504,112 @@ impl LiveGames {
     }
 }
 
-fn build_reply(live: &mut LiveGame, applied: crate::game::engine::Applied) -> MoveReply {
-    let observation = live.game.take_observation();
+/// The reply to an accepted request: the `200` body serialised straight from the game (keys
+/// in the order a `serde_json::Value` object has them, so the bytes are the same as before),
+/// or an illegal move's problem fields.
+/// `n` failures of one store error: the first gets it, the others a copy of its message.
+fn fail_each(e: StoreError, n: usize) -> Vec<Result<EncodedReply, MoveError>> {
+    let message = e.to_string();
+    let mut first = Some(e);
+    (0..n)
+        .map(|_| {
+            Err(MoveError::Store(
+                first
+                    .take()
+                    .unwrap_or_else(|| StoreError::Shared(message.clone())),
+            ))
+        })
+        .collect()
+}
+
+/// One request with the protocol's rules (token, retry, `seq`, the illegal prefix), applied
+/// in memory; an accepted request's record joins `records`, to be stored before any reply.
+fn apply_one(
+    live: &mut LiveGame,
+    token: Option<&str>,
+    seq: u64,
+    moves: Value,
+    records: &mut Vec<(MoveRecord, Option<Ending>)>,
+) -> Result<EncodedReply, MoveError> {
+    let authorised = token.is_some_and(|t| live.token_matches(t));
+    if !authorised {
+        return Err(MoveError::Unauthorized);
+    }
+    if let Some((last_seq, last_moves, reply)) = &live.last
+        && *last_seq == seq
+        && *last_moves == moves
+    {
+        return Ok(reply.clone());
+    }
+    if live.game.status() != GameStatus::Running {
+        return Err(MoveError::Finished(live.game.status().as_str()));
+    }
+    if seq != live.seq {
+        return Err(MoveError::SeqMismatch {
+            got: seq,
+            expected: live.seq,
+        });
+    }
+    let parsed = live.game.parse_moves(&moves).map_err(MoveError::Invalid)?;
+    let applied = live.game.apply(&parsed);
+    if applied.applied == 0 {
+        // Nothing changed: the request is not accepted and not logged.
+        let observation = live.game.take_observation();
+        let illegal = applied
+            .illegal
+            .expect("an empty batch is rejected when parsed");
+        return Ok(EncodedReply::Illegal {
+            detail: illegal.detail,
+            fields: json!({"applied": 0, "index": illegal.index, "reason": illegal.reason,
+                           "seq": live.seq, "observation": observation}),
+        });
+    }
+    let status = live.game.status();
+    let result = (status != GameStatus::Running)
+        .then(|| live.game.result())
+        .flatten();
+    let ending = result.as_ref().map(|r| Ending {
+        status,
+        result: r.clone(),
+    });
+    live.seq += 1;
+    live.result = result.map(Arc::new);
+    let count = applied.applied as u64;
+    let reply = build_reply(live, applied);
+    live.last = Some((seq, moves.clone(), reply.clone()));
+    records.push((
+        MoveRecord {
+            seq,
+            moves,
+            applied: count,
+        },
+        ending,
+    ));
+    Ok(reply)
+}
+
+fn build_reply(live: &mut LiveGame, applied: crate::game::engine::Applied) -> EncodedReply {
     let status = live.game.status();
     match applied.illegal {
         None => {
-            let mut body = json!({"seq": live.seq, "applied": applied.applied,
-                                  "status": status.as_str(), "observation": observation});
+            let mut body = Vec::with_capacity(160);
+            body.extend_from_slice(b"{\"applied\":");
+            write_u64(&mut body, applied.applied as u64);
+            body.extend_from_slice(b",\"observation\":");
+            write_observation(&mut live.game, &mut body);
             if let Some(r) = &live.result {
-                body["result"] = (**r).clone();
+                body.extend_from_slice(b",\"result\":");
+                serde_json::to_writer(&mut body, &**r).expect("a JSON value serialises");
             }
-            MoveReply::Ok(body)
+            body.extend_from_slice(b",\"seq\":");
+            write_u64(&mut body, live.seq);
+            body.extend_from_slice(b",\"status\":\"");
+            body.extend_from_slice(status.as_str().as_bytes());
+            body.extend_from_slice(b"\"}");
+            EncodedReply::Ok(Bytes::from(body))
         }
         Some(illegal) => {
+            let observation = live.game.take_observation();
             // `status` is the problem's HTTP status, so the game's goes in `game_status`.
             let mut fields = json!({"applied": applied.applied, "index": illegal.index,
                                     "reason": illegal.reason, "seq": live.seq,
@@ -482,10 +617,44 @@ fn build_reply(live: &mut LiveGame, applied: crate::game::engine::Applied) -> Mo
             if let Some(r) = &live.result {
                 fields["result"] = (**r).clone();
             }
-            MoveReply::Illegal {
+            EncodedReply::Illegal {
                 detail: illegal.detail,
                 fields,
             }
+        }
+    }
+}
+
+fn write_u64(out: &mut Vec<u8>, n: u64) {
+    use std::io::Write;
+    let _ = write!(out, "{n}");
+}
+
+/// A grid observation as the protocol shows it, serialised from the reveal list itself.
+#[derive(Serialize)]
+struct GridObservation<'a> {
+    position: crate::game::grid::Cell,
+    revealed: &'a [crate::game::grid::Reveal],
+    steps: u64,
+}
+
+/// Takes the game's observation and appends its JSON to `out`: for a grid game straight from
+/// the reveal list (the same bytes as [`Game::take_observation`]'s value serialised).
+pub fn write_observation(game: &mut Game, out: &mut Vec<u8>) {
+    match game {
+        Game::Grid(g) => {
+            let revealed = g.take_revealed();
+            let s = g.state();
+            let observation = GridObservation {
+                position: s.position,
+                revealed: &revealed,
+                steps: s.steps,
+            };
+            serde_json::to_writer(out, &observation).expect("an observation serialises");
+        }
+        other => {
+            serde_json::to_writer(out, &other.take_observation())
+                .expect("an observation serialises");
         }
     }
 }
@@ -590,6 +759,36 @@ mod tests {
         assert!(live.get(&a.id).await.unwrap().is_some());
         assert_eq!(live.in_memory(), 1);
         assert!(live.result(&b.id).await.unwrap().unwrap().is_none());
+    }
+
+    #[test]
+    fn observations_serialise_to_the_bytes_of_their_json_values() {
+        // Two copies of one game: one observed through the value, one through the writer.
+        let spec = GameSpec {
+            adversary: "grid/corridor-2@1".into(),
+            params: json!({"q": 6}),
+            seed: 1,
+            max_steps: None,
+        };
+        let (mut by_value, _) = Game::create(&spec).unwrap();
+        let (mut by_writer, _) = Game::create(&spec).unwrap();
+        let mut revealed = 0;
+        for moves in ["E", "EEN", "S", "WWWWW", "N"] {
+            for game in [&mut by_value, &mut by_writer] {
+                let parsed = game.parse_moves(&json!(moves)).unwrap();
+                game.apply(&parsed);
+            }
+            let value = by_value.take_observation();
+            revealed += value["revealed"].as_array().unwrap().len();
+            let mut written = Vec::new();
+            write_observation(&mut by_writer, &mut written);
+            assert_eq!(
+                String::from_utf8(written).unwrap(),
+                serde_json::to_string(&value).unwrap(),
+                "after {moves}"
+            );
+        }
+        assert!(revealed > 5, "the moves revealed cells ({revealed})");
     }
 
     #[tokio::test]

@@ -76,6 +76,10 @@ pub enum StoreError {
     /// A [`FaultSwitch`] refused the write (tests of store failures).
     #[error("storage failed: {0}")]
     Injected(&'static str),
+    /// A failure already reported to another request, reported again to one it also failed
+    /// (the requests of one WebSocket batch share their store write).
+    #[error("storage failed: {0}")]
+    Shared(String),
     /// The URL names no supported database.
     #[error(
         "unsupported database URL {0:?}: use sqlite://PATH (add ?mode=rwc to create it) or \
@@ -152,6 +156,28 @@ impl Store {
         match self {
             Store::Sqlite(s) => s.append_move(game_id, mv, ending).await,
             Store::Postgres(s) => s.append_move(game_id, mv, ending).await,
+        }
+    }
+
+    /// Appends several accepted move requests of one game, in order, each with the game's end
+    /// if it ended with it. `Err((durable, e))`: the first `durable` requests are stored, the
+    /// rest are not (SQLite writes them all in one transaction of one group commit, so there
+    /// `durable` is 0; PostgreSQL appends them one after the other).
+    pub async fn append_moves(
+        &self,
+        game_id: &str,
+        batch: &[(MoveRecord, Option<Ending>)],
+    ) -> Result<(), (usize, StoreError)> {
+        match self {
+            Store::Sqlite(s) => s.append_moves(game_id, batch).await.map_err(|e| (0, e)),
+            Store::Postgres(s) => {
+                for (i, (mv, ending)) in batch.iter().enumerate() {
+                    s.append_move(game_id, mv, ending.as_ref())
+                        .await
+                        .map_err(|e| (i, e))?;
+                }
+                Ok(())
+            }
         }
     }
 

@@ -1,49 +1,81 @@
 //! The SQLite backend: one local file, WAL mode, full fsync on commit.
 //!
-//! Move appends go through one writer task that commits them in groups: every append waiting
-//! while a commit is on its way to disk joins the next transaction, so one fsync makes many
-//! games' moves durable at once. Each append still returns only after its own transaction
-//! committed, and a failing append fails alone (its savepoint is rolled back).
+//! Move appends go through one writer thread with its own synchronous SQLite connection
+//! (rusqlite over the same libsqlite3 that sqlx links) and prepared statements. It commits
+//! them in groups: every append queued while a commit is on its way to disk joins the next
+//! transaction, so one fsync makes many games' moves durable at once, and a group costs no
+//! round trips to another thread (sqlx runs each statement on its worker thread and answers
+//! through a channel). Each append still returns only after its own group committed, and a
+//! failing append fails alone. Everything else (creating games, reads, tournaments) goes
+//! through the sqlx pool.
 
 use super::{Ending, GameRecord, MoveRecord, StoreError, game_from_row, move_from_row};
-use sqlx::sqlite::{
-    SqliteConnectOptions, SqliteConnection, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous,
-};
-use sqlx::{ConnectOptions, Connection, SqlitePool};
+use sqlx::SqlitePool;
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
+use std::borrow::Cow;
+use std::path::PathBuf;
 use std::str::FromStr;
-use std::sync::Arc;
+use std::sync::mpsc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
-use tokio::sync::{mpsc, oneshot};
+use tokio::sync::oneshot;
 
 /// The most appends one group commit holds (a bound on one transaction's size; under load
 /// the queue is drained in groups of at most this many).
 const MAX_GROUP: usize = 1024;
 
+/// How long a write waits for another connection's write lock before it fails.
+const BUSY_TIMEOUT: Duration = Duration::from_secs(5);
+
 /// Games in an SQLite file.
 #[derive(Clone, Debug)]
 pub struct SqliteStore {
     pub(super) pool: SqlitePool,
-    /// The queue of the writer task that group-commits move appends.
-    appends: mpsc::UnboundedSender<WriterJob>,
+    /// The queue of the writer thread that group-commits move appends.
+    appends: mpsc::Sender<WriterJob>,
 }
 
-/// A move append waiting for its group commit.
+/// One game's move appends waiting for their group commit: stored all together or not at all.
 #[derive(Debug)]
 struct Append {
     game_id: String,
+    rows: Vec<MoveRow>,
+    done: oneshot::Sender<Result<(), StoreError>>,
+}
+
+/// One accepted move request as it is written.
+#[derive(Debug)]
+struct MoveRow {
     seq: i64,
     moves: String,
     applied: i64,
     ending: Option<(&'static str, String)>,
-    done: oneshot::Sender<Result<(), StoreError>>,
 }
 
-/// What the writer task is asked to do, in queue order.
+impl MoveRow {
+    fn new(mv: &MoveRecord, ending: Option<&Ending>) -> MoveRow {
+        MoveRow {
+            seq: mv.seq as i64,
+            moves: mv.moves.to_string(),
+            applied: mv.applied as i64,
+            ending: ending.map(|e| (e.status.as_str(), e.result.to_string())),
+        }
+    }
+}
+
+/// What the writer thread is asked to do, in queue order.
 #[derive(Debug)]
 enum WriterJob {
     Append(Append),
     /// Finish everything queued before, close the connection, acknowledge and stop.
     Close(oneshot::Sender<()>),
+}
+
+/// How the writer opens the file: what the URL says besides sqlx's own options.
+#[derive(Clone, Debug)]
+struct WriterOptions {
+    path: PathBuf,
+    read_only: bool,
+    synchronous: SqliteSynchronous,
 }
 
 /// Splits the `synchronous=off|normal|full` query parameter (ours, not sqlx's) off `url`.
@@ -96,16 +128,34 @@ impl SqliteStore {
             // FULL: a commit is on disk before it returns, so an acknowledged move survives a
             // crash of the machine, not only of the process.
             .synchronous(synchronous)
-            .busy_timeout(Duration::from_secs(5))
+            .busy_timeout(BUSY_TIMEOUT)
             .foreign_keys(true);
         let pool = SqlitePoolOptions::new()
             .max_connections(4)
             .connect_with(options.clone())
             .await?;
         sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
-        let writer = options.connect().await?;
-        let (appends, queue) = mpsc::unbounded_channel();
-        tokio::spawn(write_appends(writer, queue));
+        let path = options.get_filename().to_path_buf();
+        if path.as_os_str() == ":memory:" {
+            return Err(StoreError::Unsupported(
+                "an in-memory SQLite database cannot be shared with the move writer: use a \
+                 file, sqlite://PATH?mode=rwc",
+            ));
+        }
+        let writer = WriterOptions {
+            path,
+            read_only: mode_is_read_only(&url),
+            synchronous,
+        };
+        // Opened here, so that a file the writer cannot open fails `open`, not the first move.
+        let conn = tokio::task::spawn_blocking(move || open_writer(&writer))
+            .await
+            .map_err(|e| StoreError::Corrupt(format!("the writer could not start: {e}")))??;
+        let (appends, queue) = mpsc::channel();
+        std::thread::Builder::new()
+            .name("sqlite-writer".into())
+            .spawn(move || write_appends(conn, queue))
+            .map_err(|e| StoreError::Corrupt(format!("the writer could not start: {e}")))?;
         Ok(SqliteStore { pool, appends })
     }
 
@@ -140,13 +190,27 @@ impl SqliteStore {
         mv: &MoveRecord,
         ending: Option<&Ending>,
     ) -> Result<(), StoreError> {
+        self.append(game_id, vec![MoveRow::new(mv, ending)]).await
+    }
+
+    /// Several requests of one game in order, in one group commit, all or none.
+    pub(super) async fn append_moves(
+        &self,
+        game_id: &str,
+        batch: &[(MoveRecord, Option<Ending>)],
+    ) -> Result<(), StoreError> {
+        let rows = batch
+            .iter()
+            .map(|(mv, ending)| MoveRow::new(mv, ending.as_ref()))
+            .collect();
+        self.append(game_id, rows).await
+    }
+
+    async fn append(&self, game_id: &str, rows: Vec<MoveRow>) -> Result<(), StoreError> {
         let (done, committed) = oneshot::channel();
         let job = WriterJob::Append(Append {
             game_id: game_id.to_string(),
-            seq: mv.seq as i64,
-            moves: mv.moves.to_string(),
-            applied: mv.applied as i64,
-            ending: ending.map(|e| (e.status.as_str(), e.result.to_string())),
+            rows,
             done,
         });
         if self.appends.send(job).is_err() {
@@ -193,13 +257,87 @@ impl SqliteStore {
     }
 }
 
-/// The writer task: takes every append queued so far (at most [`MAX_GROUP`]), commits them in
-/// one transaction, answers each, and repeats. Appends that arrive during a commit wait for
+/// Whether the URL's `mode` query parameter opens the file read-only (`mode=ro`).
+fn mode_is_read_only(url: &str) -> bool {
+    url.split_once('?').is_some_and(|(_, query)| {
+        query
+            .split('&')
+            .any(|pair| pair.eq_ignore_ascii_case("mode=ro"))
+    })
+}
+
+/// The writer's connection, set up as the pool's are (WAL, fsync as asked, foreign keys,
+/// the same busy timeout).
+fn open_writer(o: &WriterOptions) -> Result<rusqlite::Connection, StoreError> {
+    use rusqlite::OpenFlags;
+    let access = if o.read_only {
+        OpenFlags::SQLITE_OPEN_READ_ONLY
+    } else {
+        OpenFlags::SQLITE_OPEN_READ_WRITE
+    };
+    let flags = access | OpenFlags::SQLITE_OPEN_NO_MUTEX | OpenFlags::SQLITE_OPEN_URI;
+    let conn = rusqlite::Connection::open_with_flags(&o.path, flags).map_err(write_error)?;
+    conn.busy_timeout(BUSY_TIMEOUT).map_err(write_error)?;
+    let synchronous = match o.synchronous {
+        SqliteSynchronous::Off => "OFF",
+        SqliteSynchronous::Normal => "NORMAL",
+        SqliteSynchronous::Full => "FULL",
+        SqliteSynchronous::Extra => "EXTRA",
+    };
+    let mut pragmas = format!("PRAGMA synchronous = {synchronous}; PRAGMA foreign_keys = ON;");
+    if !o.read_only {
+        // The pool set WAL already (it is a property of the file); said again in case.
+        pragmas.push_str(" PRAGMA journal_mode = WAL;");
+    }
+    conn.execute_batch(&pragmas).map_err(write_error)?;
+    Ok(conn)
+}
+
+/// The writer's prepared statements, made once for the connection's lifetime.
+struct Statements<'c> {
+    begin: rusqlite::Statement<'c>,
+    commit: rusqlite::Statement<'c>,
+    rollback: rusqlite::Statement<'c>,
+    insert: rusqlite::Statement<'c>,
+    end_game: rusqlite::Statement<'c>,
+    savepoint: rusqlite::Statement<'c>,
+    release: rusqlite::Statement<'c>,
+    rollback_to: rusqlite::Statement<'c>,
+}
+
+impl<'c> Statements<'c> {
+    fn prepare(conn: &'c rusqlite::Connection) -> rusqlite::Result<Statements<'c>> {
+        Ok(Statements {
+            // IMMEDIATE: take the write lock at the start, so the transaction never has to
+            // upgrade a read lock (which can fail at once instead of waiting).
+            begin: conn.prepare("BEGIN IMMEDIATE")?,
+            commit: conn.prepare("COMMIT")?,
+            rollback: conn.prepare("ROLLBACK")?,
+            insert: conn.prepare(
+                "INSERT INTO moves (game_id, seq, moves, applied) VALUES (?1, ?2, ?3, ?4)",
+            )?,
+            end_game: conn.prepare("UPDATE games SET status = ?1, result = ?2 WHERE id = ?3")?,
+            savepoint: conn.prepare("SAVEPOINT ending")?,
+            release: conn.prepare("RELEASE ending")?,
+            rollback_to: conn.prepare("ROLLBACK TO ending")?,
+        })
+    }
+}
+
+/// The writer thread: takes every append queued so far (at most [`MAX_GROUP`]), commits them
+/// in one transaction, answers each, and repeats. Appends that arrive during a commit wait for
 /// the next one, so the group grows with the load and costs nothing extra when idle.
-async fn write_appends(mut conn: SqliteConnection, mut queue: mpsc::UnboundedReceiver<WriterJob>) {
+fn write_appends(conn: rusqlite::Connection, queue: mpsc::Receiver<WriterJob>) {
+    let mut statements = match Statements::prepare(&conn) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            tracing::warn!(error = %e, "the move writer could not prepare its statements");
+            None
+        }
+    };
     let mut group = Vec::with_capacity(MAX_GROUP);
     let mut close = None;
-    while let Some(job) = queue.recv().await {
+    while let Ok(job) = queue.recv() {
         let mut next = Some(job);
         while let Some(job) = next.take() {
             match job {
@@ -214,128 +352,179 @@ async fn write_appends(mut conn: SqliteConnection, mut queue: mpsc::UnboundedRec
             }
         }
         if !group.is_empty() {
-            commit_group(&mut conn, &mut group).await;
+            match statements.as_mut() {
+                Some(s) => commit_group(&conn, s, &mut group),
+                None => fail_all(group.drain(..), "the writer has no prepared statements"),
+            }
         }
         if let Some(ack) = close.take() {
-            queue.close();
-            let _ = conn.close().await;
+            drop(statements);
+            drop(conn);
             let _ = ack.send(());
             return;
         }
     }
 }
 
-/// Commits `group` in one transaction and answers every append. The moves go in as one
-/// multi-row `INSERT` (each statement is a round trip to SQLite's worker thread, which is
-/// what a group costs, not the rows); should that fail, each append is retried in its own
-/// savepoint, so a bad append gets its own error and the rest of the group still commits.
-async fn commit_group(conn: &mut SqliteConnection, group: &mut Vec<Append>) {
-    let mut tx = match conn.begin().await {
-        Ok(tx) => tx,
-        Err(e) => return fail_all(group.drain(..), e),
-    };
-    let written: Vec<Append> = match write_all(&mut tx, group).await {
-        Ok(()) => std::mem::take(group),
-        Err(_) => {
-            // Undo the partial group, then isolate the failing appends one by one.
-            if let Err(e) = tx.rollback().await {
-                return fail_all(group.drain(..), e);
-            }
-            tx = match conn.begin().await {
-                Ok(tx) => tx,
-                Err(e) => return fail_all(group.drain(..), e),
-            };
-            let mut written = Vec::with_capacity(group.len());
-            for append in group.drain(..) {
-                match write_one(&mut tx, &append).await {
-                    Ok(()) => written.push(append),
-                    Err(e) => {
-                        let _ = append.done.send(Err(e));
-                    }
+/// Commits `group` in one transaction and answers every append. A failing append fails alone:
+/// SQLite undoes a failed statement by itself, and an append that also ends its game runs in a
+/// savepoint, so its move is undone too if the ending fails. Only an error that ends the whole
+/// transaction (the disk, not one row) fails the group.
+fn commit_group(conn: &rusqlite::Connection, s: &mut Statements<'_>, group: &mut Vec<Append>) {
+    if let Err(e) = s.begin.execute([]) {
+        return fail_all(group.drain(..), &e.to_string());
+    }
+    let mut written = Vec::with_capacity(group.len());
+    let mut appends = group.drain(..);
+    while let Some(append) = appends.next() {
+        match write_one(s, &append) {
+            Ok(()) => written.push(append),
+            Err(e) => {
+                let message = e.to_string();
+                let _ = append.done.send(Err(write_error(e)));
+                if conn.is_autocommit() {
+                    // SQLite rolled the whole transaction back: nothing of this group stays.
+                    let why = format!("the transaction was rolled back: {message}");
+                    return fail_all(written.into_iter().chain(appends), &why);
                 }
             }
-            written
         }
-    };
-    match tx.commit().await {
-        Ok(()) => {
+    }
+    match s.commit.execute([]) {
+        Ok(_) => {
             for append in written {
                 let _ = append.done.send(Ok(()));
             }
         }
-        Err(e) => fail_all(written.into_iter(), e),
-    }
-}
-
-/// Every append of the group: one `INSERT` of all moves, then each ending's `UPDATE`.
-async fn write_all(conn: &mut SqliteConnection, group: &[Append]) -> Result<(), sqlx::Error> {
-    let mut insert = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-        "INSERT INTO moves (game_id, seq, moves, applied) ",
-    );
-    insert.push_values(group, |mut row, a| {
-        row.push_bind(&a.game_id)
-            .push_bind(a.seq)
-            .push_bind(&a.moves)
-            .push_bind(a.applied);
-    });
-    insert.build().execute(&mut *conn).await?;
-    for a in group {
-        if let Some((status, result)) = &a.ending {
-            sqlx::query("UPDATE games SET status = ?, result = ? WHERE id = ?")
-                .bind(*status)
-                .bind(result)
-                .bind(&a.game_id)
-                .execute(&mut *conn)
-                .await?;
+        Err(e) => {
+            if !conn.is_autocommit() {
+                let _ = s.rollback.execute([]);
+            }
+            fail_all(written.into_iter(), &e.to_string());
         }
     }
-    Ok(())
 }
 
-/// One append's statements inside a savepoint, rolled back on failure so the group goes on.
-async fn write_one(conn: &mut SqliteConnection, a: &Append) -> Result<(), StoreError> {
-    let mut savepoint = conn.begin().await?;
-    sqlx::query("INSERT INTO moves (game_id, seq, moves, applied) VALUES (?, ?, ?, ?)")
-        .bind(&a.game_id)
-        .bind(a.seq)
-        .bind(&a.moves)
-        .bind(a.applied)
-        .execute(&mut *savepoint)
-        .await?;
-    if let Some((status, result)) = &a.ending {
-        sqlx::query("UPDATE games SET status = ?, result = ? WHERE id = ?")
-            .bind(*status)
-            .bind(result)
-            .bind(&a.game_id)
-            .execute(&mut *savepoint)
-            .await?;
+/// One append's statements: a single move on its own (SQLite undoes a failed statement by
+/// itself); several moves, or a move that ends its game, in a savepoint, so that all of them
+/// are undone if one fails.
+fn write_one(s: &mut Statements<'_>, a: &Append) -> rusqlite::Result<()> {
+    if let [row] = &a.rows[..]
+        && row.ending.is_none()
+    {
+        s.insert.execute(rusqlite::params![
+            a.game_id,
+            row.seq,
+            row.moves,
+            row.applied
+        ])?;
+        return Ok(());
     }
-    savepoint.commit().await?;
-    Ok(())
+    s.savepoint.execute([])?;
+    let written = a.rows.iter().try_for_each(|row| {
+        s.insert.execute(rusqlite::params![
+            a.game_id,
+            row.seq,
+            row.moves,
+            row.applied
+        ])?;
+        if let Some((status, result)) = &row.ending {
+            s.end_game
+                .execute(rusqlite::params![status, result, a.game_id])?;
+        }
+        Ok(())
+    });
+    match written {
+        Ok(()) => {
+            s.release.execute([])?;
+            Ok(())
+        }
+        Err(e) => {
+            let _ = s.rollback_to.execute([]);
+            let _ = s.release.execute([]);
+            Err(e)
+        }
+    }
 }
 
-/// Answers every append with the one error that failed them all (shared: `sqlx::Error` is
-/// not `Clone`).
-fn fail_all(appends: impl Iterator<Item = Append>, error: sqlx::Error) {
-    let error = Arc::new(error);
+/// Answers every append with the failure of their group.
+fn fail_all(appends: impl Iterator<Item = Append>, why: &str) {
     for append in appends {
-        let _ = append.done.send(Err(StoreError::Database(sqlx::Error::Io(
-            std::io::Error::other(GroupCommitError(error.clone())),
-        ))));
+        let _ = append
+            .done
+            .send(Err(StoreError::Database(sqlx::Error::Database(Box::new(
+                WriteError {
+                    message: format!("the group commit failed: {why}"),
+                    extended_code: None,
+                },
+            )))));
     }
 }
 
-/// The failure of a group commit, as each append of the group reports it.
+/// A failure of the writer's connection as a database error, like the ones sqlx reports, so
+/// that callers see constraint violations the same whichever connection wrote.
+fn write_error(e: rusqlite::Error) -> StoreError {
+    let extended_code = match &e {
+        rusqlite::Error::SqliteFailure(f, _) => Some(f.extended_code),
+        _ => None,
+    };
+    StoreError::Database(sqlx::Error::Database(Box::new(WriteError {
+        message: e.to_string(),
+        extended_code,
+    })))
+}
+
+/// An error of the move writer's SQLite connection.
 #[derive(Debug)]
-struct GroupCommitError(Arc<sqlx::Error>);
+struct WriteError {
+    message: String,
+    /// SQLite's extended result code, when SQLite gave one.
+    extended_code: Option<std::ffi::c_int>,
+}
 
-impl std::fmt::Display for GroupCommitError {
+impl std::fmt::Display for WriteError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "the group commit failed: {}", self.0)
+        f.write_str(&self.message)
     }
 }
 
-impl std::error::Error for GroupCommitError {}
+impl std::error::Error for WriteError {}
+
+impl sqlx::error::DatabaseError for WriteError {
+    fn message(&self) -> &str {
+        &self.message
+    }
+
+    fn code(&self) -> Option<Cow<'_, str>> {
+        self.extended_code.map(|c| Cow::Owned(c.to_string()))
+    }
+
+    fn as_error(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
+        self
+    }
+
+    fn as_error_mut(&mut self) -> &mut (dyn std::error::Error + Send + Sync + 'static) {
+        self
+    }
+
+    fn into_error(self: Box<Self>) -> Box<dyn std::error::Error + Send + Sync + 'static> {
+        self
+    }
+
+    fn kind(&self) -> sqlx::error::ErrorKind {
+        use rusqlite::ffi;
+        use sqlx::error::ErrorKind;
+        match self.extended_code {
+            Some(ffi::SQLITE_CONSTRAINT_PRIMARYKEY | ffi::SQLITE_CONSTRAINT_UNIQUE) => {
+                ErrorKind::UniqueViolation
+            }
+            Some(ffi::SQLITE_CONSTRAINT_FOREIGNKEY) => ErrorKind::ForeignKeyViolation,
+            Some(ffi::SQLITE_CONSTRAINT_NOTNULL) => ErrorKind::NotNullViolation,
+            Some(ffi::SQLITE_CONSTRAINT_CHECK) => ErrorKind::CheckViolation,
+            _ => ErrorKind::Other,
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {
