@@ -791,6 +791,92 @@ mod tests {
         assert!(revealed > 5, "the moves revealed cells ({revealed})");
     }
 
+    /// The `seq` of an accepted reply, or the failure's kind.
+    fn outcome(reply: &Result<EncodedReply, MoveError>) -> String {
+        match reply {
+            Ok(EncodedReply::Ok(body)) => {
+                let body: Value = serde_json::from_slice(body).unwrap();
+                format!("ok seq {}", body["seq"])
+            }
+            Ok(EncodedReply::Illegal { .. }) => "illegal".into(),
+            Err(MoveError::SeqMismatch { expected, .. }) => format!("mismatch {expected}"),
+            Err(MoveError::Store(_)) => "store".into(),
+            Err(e) => format!("{e}"),
+        }
+    }
+
+    #[tokio::test]
+    async fn a_batch_is_answered_in_order_and_stored_all_or_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
+        let store = Store::open(&url).await.unwrap();
+        let faults = FaultSwitch::new();
+        let live = Arc::new(LiveGames::new(store.clone()).with_faults(Some(faults.clone())));
+        let g = live
+            .create(
+                "grid/map@1".into(),
+                json!({"rows": ["S....."]}),
+                Some(1),
+                None,
+                None,
+            )
+            .await
+            .unwrap();
+        let token = Some(g.token.as_str());
+        // Two moves, a stale seq, an identical retry of the second, a third move.
+        let batch = vec![
+            (0, json!("E")),
+            (1, json!("E")),
+            (5, json!("E")),
+            (1, json!("E")),
+            (2, json!("E")),
+        ];
+        let replies = live.apply_move_batch(&g.id, token, batch).await;
+        let outcomes: Vec<String> = replies.iter().map(outcome).collect();
+        assert_eq!(
+            outcomes,
+            ["ok seq 1", "ok seq 2", "mismatch 2", "ok seq 2", "ok seq 3"]
+        );
+        assert_eq!(replies[1].as_ref().unwrap(), replies[3].as_ref().unwrap());
+        let id = g.id.clone();
+        let stored = move |store: Store| {
+            let id = id.clone();
+            async move {
+                let (_, moves) = store.load_game(&id).await.unwrap().unwrap();
+                moves.iter().map(|m| m.seq).collect::<Vec<u64>>()
+            }
+        };
+        assert_eq!(stored(store.clone()).await, [0, 1, 2]);
+
+        // A failing write: a refusal before the first accepted request keeps its answer, the
+        // rest fail, nothing is stored and the game is rebuilt from the store.
+        faults.fail_writes(true);
+        let batch = vec![(9, json!("E")), (3, json!("E")), (4, json!("W"))];
+        let replies = live.apply_move_batch(&g.id, token, batch).await;
+        let outcomes: Vec<String> = replies.iter().map(outcome).collect();
+        assert_eq!(outcomes, ["mismatch 3", "store", "store"]);
+        assert_eq!(
+            live.in_memory(),
+            0,
+            "the game that got ahead of the store left memory"
+        );
+        faults.fail_writes(false);
+        assert_eq!(stored(store.clone()).await, [0, 1, 2]);
+        let replies = live
+            .apply_move_batch(&g.id, token, vec![(3, json!("E"))])
+            .await;
+        assert_eq!(
+            outcome(&replies[0]),
+            "ok seq 4",
+            "seq 3 is still the next one"
+        );
+        let snapshot = live.get(&g.id).await.unwrap().unwrap();
+        assert_eq!(
+            snapshot.lock().await.game.snapshot()["position"],
+            json!([4, 0])
+        );
+    }
+
     #[tokio::test]
     async fn a_request_dropped_while_its_move_is_stored_still_completes() {
         let dir = tempfile::tempdir().unwrap();
