@@ -171,3 +171,66 @@ async fn shutdown_sends_a_close_frame_to_open_sockets() {
     let frame = waiter.await.unwrap();
     assert_eq!(frame["closed"], "1001", "{frame}");
 }
+
+#[tokio::test]
+async fn frames_sent_without_waiting_are_answered_in_order_and_stored() {
+    let app = TestApp::start().await;
+    let game = app.create("grid/map@1", json!({"rows": ["S....."]})).await;
+    let mut ws = connect(&app, &game).await;
+    // Five frames in one go (they reach the server together): four moves and, in the middle,
+    // a frame that is not JSON; then a stale seq.
+    let frames = [
+        json!({"type": "move", "seq": 0, "moves": "E"}).to_string(),
+        json!({"type": "move", "seq": 1, "moves": "E"}).to_string(),
+        "not json".to_string(),
+        json!({"type": "move", "seq": 2, "moves": "EE"}).to_string(),
+        json!({"type": "move", "seq": 1, "moves": "W"}).to_string(),
+    ];
+    for frame in frames {
+        ws.feed(Message::text(frame)).await.unwrap();
+    }
+    ws.flush().await.unwrap();
+    let mut replies = Vec::new();
+    for _ in 0..5 {
+        replies.push(next_json(&mut ws).await);
+    }
+    let summary: Vec<(Option<&str>, Option<u64>, Option<&str>)> = replies
+        .iter()
+        .map(|r| {
+            (
+                r["type"].as_str(),
+                r["seq"].as_u64(),
+                r["problem"]["code"].as_str(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        summary,
+        [
+            (Some("observation"), Some(1), None),
+            (Some("observation"), Some(2), None),
+            (Some("error"), None, Some("validation_failed")),
+            (Some("observation"), Some(3), None),
+            (Some("error"), None, Some("seq_mismatch")),
+        ]
+    );
+    assert_eq!(replies[3]["observation"]["position"], json!([4, 0]));
+    // Every acknowledged request is in the replay, once and in order.
+    let replay = reqwest::get(format!(
+        "{}/v1/games/{}/replay",
+        app.url,
+        game["id"].as_str().unwrap()
+    ))
+    .await
+    .unwrap()
+    .text()
+    .await
+    .unwrap();
+    let seqs: Vec<u64> = replay
+        .lines()
+        .skip(1)
+        .map(|l| serde_json::from_str::<Value>(l).unwrap()["seq"].as_u64().unwrap())
+        .collect();
+    assert_eq!(seqs, [0, 1, 2]);
+    app.stop().await;
+}
