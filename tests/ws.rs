@@ -229,7 +229,11 @@ async fn frames_sent_without_waiting_are_answered_in_order_and_stored() {
     let seqs: Vec<u64> = replay
         .lines()
         .skip(1)
-        .map(|l| serde_json::from_str::<Value>(l).unwrap()["seq"].as_u64().unwrap())
+        .map(|l| {
+            serde_json::from_str::<Value>(l).unwrap()["seq"]
+                .as_u64()
+                .unwrap()
+        })
         .collect();
     assert_eq!(seqs, [0, 1, 2]);
     app.stop().await;
