@@ -2,8 +2,15 @@
 //! engine with the DFS strategy choosing every move; and line commands per second under the
 //! dynamic rule.
 //!
+//! Each of these workloads is measured twice: in wall time (`[wall]`) and in the CPU time of
+//! the benchmark's thread (`[thread cpu]`, `CLOCK_THREAD_CPUTIME_ID`). On a shared machine the
+//! thread's CPU time leaves out the time the thread waited for a core, so it reads the cost on
+//! one core even while the other core is busy; the wall time beside it shows how far the load
+//! stretched the run.
+//!
 //! Run: `cargo bench --bench grid`. Figures and their reading are in BENCHMARKS.md.
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::adversary::map::BUNDLED_MAPS;
@@ -16,6 +23,67 @@ use num_bigint::BigInt;
 use num_rational::BigRational;
 use serde_json::{Value, json};
 use std::hint::black_box;
+use std::time::Duration;
+
+/// The CPU time the calling thread has used (`CLOCK_THREAD_CPUTIME_ID`).
+fn thread_cpu_time() -> Duration {
+    let mut now = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `now` is a valid, writable timespec; the clock id is a constant Linux supports.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut now) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    Duration::new(now.tv_sec as u64, now.tv_nsec as u32)
+}
+
+/// A criterion measurement of the benchmark thread's CPU time instead of wall time.
+struct ThreadCpuTime;
+
+/// Wall time's formatter, which prints durations and throughputs the same way for both clocks.
+static WALL_TIME: WallTime = WallTime;
+
+impl Measurement for ThreadCpuTime {
+    type Intermediate = Duration;
+    type Value = Duration;
+
+    fn start(&self) -> Duration {
+        thread_cpu_time()
+    }
+
+    fn end(&self, start: Duration) -> Duration {
+        thread_cpu_time().saturating_sub(start)
+    }
+
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+
+    fn to_f64(&self, value: &Duration) -> f64 {
+        value.as_nanos() as f64
+    }
+
+    fn formatter(&self) -> &dyn ValueFormatter {
+        WALL_TIME.formatter()
+    }
+}
+
+/// The clock a group of benchmarks is measured with, as its name shows it.
+trait Clock: Measurement + 'static {
+    const NAME: &'static str;
+}
+
+impl Clock for WallTime {
+    const NAME: &'static str = "wall";
+}
+
+impl Clock for ThreadCpuTime {
+    const NAME: &'static str = "thread cpu";
+}
 
 /// A fresh game of adversary `id` with `params`, with the step limit raised out of the way.
 fn new_game(id: &str, params: &Value) -> GridGame {
@@ -30,13 +98,13 @@ fn recorded_walk(id: &str, params: &Value, strategy: &mut dyn GridStrategy) -> V
     game.state().path.clone()
 }
 
-fn bench_case(c: &mut Criterion, name: &str, id: &str, params: Value, smart: bool) {
+fn bench_case<M: Clock>(c: &mut Criterion<M>, name: &str, id: &str, params: Value, smart: bool) {
     let walk = if smart {
         recorded_walk(id, &params, &mut SmartDfs::new())
     } else {
         recorded_walk(id, &params, &mut Dfs::new())
     };
-    let mut group = c.benchmark_group(name);
+    let mut group = c.benchmark_group(format!("{name} [{}]", M::NAME));
     group.throughput(Throughput::Elements(walk.len() as u64));
     group.sample_size(20);
     group.bench_function(
@@ -77,8 +145,8 @@ fn q(n: i64) -> BigRational {
 /// Line commands under the dynamic rule: a doubling search (the game a reference strategy
 /// plays: 2^i out and back, to the end) and a long game of 5 000 unit shuttles (the
 /// per-command cost deep into a game).
-fn line_benches(c: &mut Criterion) {
-    let mut group = c.benchmark_group("line door dynamic rule");
+fn line_benches<M: Clock>(c: &mut Criterion<M>) {
+    let mut group = c.benchmark_group(format!("line door dynamic rule [{}]", M::NAME));
     group.sample_size(20);
     let params = json!({"horizon": "1048576", "rule": "dynamic", "max_commands": 1_000_000});
     // Turn points +1, -2, +4, ... as gotos, clamped to the horizon (the doubling strategy).
@@ -124,7 +192,7 @@ fn line_benches(c: &mut Criterion) {
     group.finish();
 }
 
-fn grid_benches(c: &mut Criterion) {
+fn grid_benches<M: Clock>(c: &mut Criterion<M>) {
     bench_case(
         c,
         "dfs vs corridor-2 q=20000",
@@ -203,10 +271,15 @@ fn request_benches(c: &mut Criterion) {
 }
 
 criterion_group!(
-    benches,
-    grid_benches,
-    line_benches,
+    wall,
+    grid_benches::<WallTime>,
+    line_benches::<WallTime>,
     certify_benches,
     request_benches
 );
-criterion_main!(benches);
+criterion_group! {
+    name = thread_cpu;
+    config = Criterion::default().with_measurement(ThreadCpuTime);
+    targets = grid_benches::<ThreadCpuTime>, line_benches::<ThreadCpuTime>
+}
+criterion_main!(wall, thread_cpu);

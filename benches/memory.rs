@@ -99,6 +99,8 @@ fn main() {
             ("grid/map@1", json!({"map": "empty-8-8"})),
             ("grid/simple-7-6@1", json!({})),
             ("line/door@1", json!({})),
+            // A 10 000-cell map: the game holds the map itself.
+            ("grid/map@1", json!({"map": "maze-128-128-2"})),
         ];
         for (adversary, params) in &cases {
             // Warm up (statement cache, map growth), then measure 2000 more.

@@ -74,7 +74,7 @@ impl GridStrategy for Dfs {
         while let Some(dir) = top.attempt(top.tried, depth == 1) {
             top.tried += 1;
             let next = top.cell.step(dir);
-            if known.is_free(next) && !known.is_visited(next) {
+            if known.is_unvisited_free(next) {
                 self.stack.push(Frame {
                     cell: next,
                     dir,

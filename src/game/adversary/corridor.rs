@@ -162,6 +162,7 @@ impl Corridor {
 
     /// Whether the polygon is decided (case 1, `case2.home` or `case2.loop`): from now on no
     /// cell changes and the game ends once the robot has visited the rest and come home.
+    #[inline]
     pub fn is_final(&self) -> bool {
         matches!(
             self.stage,
@@ -179,6 +180,7 @@ impl Corridor {
     ///
     /// A pure function of the state. Cells the robot has seen keep their status through every
     /// decision, because each decision only shapes cells no visited cell touches.
+    #[inline]
     pub fn free(&self, cell: Cell) -> bool {
         match self.stage {
             Stage::Corridor { .. } => cell.y == 0,
@@ -415,8 +417,15 @@ impl Corridor {
 }
 
 impl GridAdversary for Corridor {
+    #[inline]
     fn after_step(&mut self, state: &RobotState, decisions: &mut Vec<Decision>) {
-        decisions.extend(self.advance(state.position, state.steps));
+        // Most moves of a long game come after the polygon is decided: skip the call.
+        if self.is_final() {
+            return;
+        }
+        if let Some(decision) = self.advance(state.position, state.steps) {
+            decisions.push(decision);
+        }
     }
 
     fn is_free(&mut self, cell: Cell, _state: &RobotState) -> bool {

@@ -5,7 +5,7 @@
 //! the rest, so the final polygon is the start's connected component.
 
 use crate::game::Bound;
-use crate::game::grid::{Cell, Decision, GridAdversary, RobotState};
+use crate::game::grid::{Cell, Decision, Dir, GridAdversary, RobotState};
 
 /// The bundled maps, by name (the file name without `.map`).
 pub const BUNDLED_MAPS: &[(&str, &str)] = &[
@@ -190,12 +190,33 @@ impl GridMap {
 }
 
 /// A game on a fixed map, started at a given map cell.
+///
+/// The map is kept as one byte per cell with a blocked border of one cell all around, so
+/// that the four neighbours of any cell the robot stands on are read without bounds checks
+/// of their own: the engine asks for all four at once ([`MapAdversary::show_new_around`]). Each
+/// byte also records whether the cell's status has been given out: the engine then learns
+/// which neighbours of the robot are new from the same bytes, on any map size, instead of
+/// from its chunked knowledge (where a quarter of a maze's cells sit on a chunk border and
+/// need several chunks).
 #[derive(Clone, Debug)]
 pub struct MapAdversary {
-    map: GridMap,
+    /// [`FREE`] and [`SHOWN`] bits, row-major from the top-left, `width + 2` bytes per row.
+    padded: Vec<u8>,
+    /// The row length of `padded`.
+    stride: i64,
+    /// The column and row in `padded` of the start cell (game cell `[0, 0]`).
     start_col: i64,
     start_row: i64,
+    /// The index in `padded` of the robot's cell, kept by [`MapAdversary::robot_moved`].
+    robot: usize,
+    width: usize,
+    height: usize,
 }
+
+/// The bit of a `padded` byte set for a free cell.
+const FREE: u8 = 1;
+/// The bit of a `padded` byte set once the cell's status has been given out.
+const SHOWN: u8 = 2;
 
 impl MapAdversary {
     /// A game on `map` starting at (column, row); fails if that cell is not free.
@@ -208,19 +229,122 @@ impl MapAdversary {
                 map.height()
             ));
         }
+        let stride = map.width() + 2;
+        let mut padded = vec![0u8; stride * (map.height() + 2)];
+        for r in 0..map.height() {
+            for c in 0..map.width() {
+                padded[(r + 1) * stride + c + 1] = u8::from(map.free[r * map.width() + c]);
+            }
+        }
         Ok(MapAdversary {
-            map,
-            start_col: col,
-            start_row: row,
+            padded,
+            stride: stride as i64,
+            start_col: col + 1,
+            start_row: row + 1,
+            robot: (row as usize + 1) * stride + col as usize + 1,
+            width: map.width(),
+            height: map.height(),
         })
     }
 
-    /// The game cell `[x, y]` in map coordinates (column, row): y grows north, rows south.
-    fn map_coords(&self, cell: Cell) -> (i64, i64) {
-        (
-            self.start_col + cell.x as i64,
-            self.start_row - cell.y as i64,
-        )
+    /// The index in `padded` of game cell `cell` (y grows north, rows south), if it lies on
+    /// the map or its border.
+    #[inline]
+    fn index(&self, cell: Cell) -> Option<usize> {
+        let (col, row) = (
+            self.start_col + i64::from(cell.x),
+            self.start_row - i64::from(cell.y),
+        );
+        let on_padded =
+            (0..self.stride).contains(&col) && (0..self.height as i64 + 2).contains(&row);
+        on_padded.then(|| (row * self.stride + col) as usize)
+    }
+
+    /// Whether game cell `cell` is free.
+    #[inline]
+    pub fn free(&self, cell: Cell) -> bool {
+        self.index(cell).is_some_and(|i| self.padded[i] & FREE != 0)
+    }
+
+    /// The robot stepped in direction `dir` (onto a free cell): gives out the status of every
+    /// neighbour of its new cell not given out before and records them as shown. Returns which
+    /// neighbours were new and which of those are free: bit 0 for N, 1 for E, 2 for S, 3 for W
+    /// (the engine's neighbour order). The engine calls it after every move, so the robot's
+    /// cell is followed by one addition instead of a conversion of coordinates.
+    #[inline]
+    pub fn robot_moved(&mut self, dir: Dir) -> (u8, u8) {
+        let s = self.stride as usize;
+        self.robot = match dir {
+            Dir::N => self.robot.wrapping_sub(s),
+            Dir::E => self.robot.wrapping_add(1),
+            Dir::S => self.robot.wrapping_add(s),
+            Dir::W => self.robot.wrapping_sub(1),
+        };
+        self.show_new_around_index(self.robot)
+    }
+
+    /// Gives out the status of every neighbour of `cell` (a free cell) not given out before
+    /// and records them as shown; returns (new, free) as [`robot_moved`](MapAdversary::robot_moved).
+    #[inline]
+    pub fn show_new_around(&mut self, cell: Cell) -> (u8, u8) {
+        match self.index(cell) {
+            Some(i) => self.show_new_around_index(i),
+            None => (0, 0),
+        }
+    }
+
+    #[inline]
+    fn show_new_around_index(&mut self, i: usize) -> (u8, u8) {
+        let s = self.stride as usize;
+        // A free cell is inside the border, so all four neighbours are inside `padded`.
+        if i < s || i + s >= self.padded.len() {
+            return (0, 0);
+        }
+        let (mut new, mut free) = (0, 0);
+        for (k, j) in [i - s, i + 1, i + s, i - 1].into_iter().enumerate() {
+            let byte = self.padded[j];
+            let unshown = u8::from(byte & SHOWN == 0);
+            new |= unshown << k;
+            free |= (byte & FREE & unshown) << k;
+            self.padded[j] = byte | SHOWN;
+        }
+        (new, free)
+    }
+
+    /// The index in `padded` of the robot's cell as [`robot_moved`](MapAdversary::robot_moved)
+    /// follows it, and the index of `cell`: the engine's debug builds check they agree.
+    pub fn robot_index_and(&self, cell: Cell) -> (usize, Option<usize>) {
+        (self.robot, self.index(cell))
+    }
+
+    /// Which neighbours of `cell` have not had their status given out (bits as in
+    /// [`show_new_around`](MapAdversary::show_new_around)), changing nothing: the engine's
+    /// debug builds check it against the robot's knowledge.
+    pub fn unshown_around(&self, cell: Cell) -> u8 {
+        cell.neighbours()
+            .into_iter()
+            .enumerate()
+            .fold(0, |mask, (k, c)| {
+                let shown = self.index(c).is_some_and(|i| self.padded[i] & SHOWN != 0);
+                mask | u8::from(!shown) << k
+            })
+    }
+
+    /// The map's width and height in cells.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// The game cells of the map's north-west and south-east corners, border included: every
+    /// cell the robot can see lies between them.
+    pub fn bounds(&self) -> (Cell, Cell) {
+        let (col, row) = (self.start_col, self.start_row);
+        let north_west = Cell::new(-(col as i32), row as i32);
+        let south_east = Cell::new(
+            (self.stride - 1 - col) as i32,
+            row as i32 - (self.height as i32 + 1),
+        );
+        (north_west, south_east)
     }
 }
 
@@ -228,8 +352,13 @@ impl GridAdversary for MapAdversary {
     fn after_step(&mut self, _: &RobotState, _: &mut Vec<Decision>) {}
 
     fn is_free(&mut self, cell: Cell, _: &RobotState) -> bool {
-        let (c, r) = self.map_coords(cell);
-        self.map.is_free_at(c, r)
+        match self.index(cell) {
+            Some(i) => {
+                self.padded[i] |= SHOWN;
+                self.padded[i] & FREE != 0
+            }
+            None => false,
+        }
     }
 
     fn bound(&self) -> Bound {

@@ -94,12 +94,9 @@ impl Dir {
     /// The change of `(x, y)` one step in this direction.
     #[inline]
     pub const fn delta(self) -> (i32, i32) {
-        match self {
-            Dir::N => (0, 1),
-            Dir::E => (1, 0),
-            Dir::S => (0, -1),
-            Dir::W => (-1, 0),
-        }
+        // A table, not a match: every move takes this, and a load beats the branches.
+        const DELTAS: [(i32, i32); 4] = [(0, 1), (1, 0), (0, -1), (-1, 0)];
+        DELTAS[self as usize]
     }
 
     /// The opposite direction.

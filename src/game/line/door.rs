@@ -295,6 +295,28 @@ struct SideState {
     in_leg: bool,
 }
 
+/// The two sides' states, indexed by [`Side::index`]; allocated at the first write, so that a
+/// game nobody has moved in yet (most live games at any moment) holds none of their ten
+/// rationals. Until then every side reads as the start state.
+#[derive(Clone, Debug, Default)]
+struct Sides(Option<Box<[SideState; 2]>>);
+
+impl std::ops::Index<usize> for Sides {
+    type Output = SideState;
+
+    fn index(&self, i: usize) -> &SideState {
+        static START: std::sync::LazyLock<[SideState; 2]> =
+            std::sync::LazyLock::new(Default::default);
+        &self.0.as_deref().unwrap_or(&START)[i]
+    }
+}
+
+impl std::ops::IndexMut<usize> for Sides {
+    fn index_mut(&mut self, i: usize) -> &mut SideState {
+        &mut self.0.get_or_insert_with(Default::default)[i]
+    }
+}
+
 #[derive(Clone, Debug)]
 struct Outcome {
     target: Target,
@@ -311,7 +333,7 @@ pub struct LineGame {
     ups: BigRational,
     /// W(D) rounded down to 9 decimals.
     tau: BigRational,
-    sides: [SideState; 2],
+    sides: Sides,
     commands: Vec<LineCommand>,
     moves: Vec<(Side, BigRational)>,
     /// Exact position (error-free games, where it is known).
@@ -319,7 +341,8 @@ pub struct LineGame {
     opps: Vec<Opportunity>,
     status: Status,
     forced: bool,
-    outcome: Option<Outcome>,
+    /// Boxed: only a finished game has one, and it is large.
+    outcome: Option<Box<Outcome>>,
     truncated_side: Option<Side>,
 }
 
@@ -617,7 +640,7 @@ impl LineGame {
         let travel = &a - &pos;
         let path: BigRational = executed.iter().sum::<BigRational>() + travel;
         debug_assert_eq!(&path / &a, r);
-        self.outcome = Some(Outcome {
+        self.outcome = Some(Box::new(Outcome {
             target: Target {
                 place: Place::Side { side: s },
                 distance: Exact(a),
@@ -626,7 +649,7 @@ impl LineGame {
             executed,
             path,
             ratio: r,
-        });
+        }));
         self.status = Status::Finished;
     }
 
