@@ -126,8 +126,9 @@ pub struct Applied {
 /// A game of any family.
 #[derive(Debug)]
 pub enum Game {
-    /// A grid exploration game.
-    Grid(GridGame),
+    /// A grid exploration game (boxed: its state is several hundred bytes, and the boxes keep
+    /// every variant of a live game the same small size).
+    Grid(Box<GridGame>),
     /// A door on a line (boxed: its state is much larger than a grid game's).
     Line(Box<LineGame>),
     /// A target on one of m rays (boxed likewise).
@@ -152,7 +153,7 @@ impl Game {
                 let setup = adversary::grid_setup(info.id, &spec.params)?;
                 let max_steps = spec.max_steps.unwrap_or(setup.default_max_steps);
                 let game = GridGame::new(setup.adversary, max_steps);
-                Ok((Game::Grid(game), setup.params))
+                Ok((Game::Grid(Box::new(game)), setup.params))
             }
             Family::Line => {
                 let game = LineGame::from_json(&spec.params)

@@ -340,7 +340,7 @@ impl Knowledge {
         for (k, c) in cell.neighbours().into_iter().enumerate() {
             let (near, w, bit) = locate(c);
             let chunk = if near == key { here } else { self.chunk(near) };
-            if !chunk.is_some_and(|chunk| chunk.revealed[w] & bit != 0) {
+            if chunk.is_none_or(|chunk| chunk.revealed[w] & bit == 0) {
                 mask |= 1 << k;
             }
         }
