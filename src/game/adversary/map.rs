@@ -313,14 +313,14 @@ impl MapAdversary {
 
     /// The index in `padded` of the robot's cell as [`robot_moved`](MapAdversary::robot_moved)
     /// follows it, and the index of `cell`: the engine's debug builds check they agree.
-    pub fn robot_index_and(&self, cell: Cell) -> (usize, Option<usize>) {
+    pub(crate) fn robot_index_and(&self, cell: Cell) -> (usize, Option<usize>) {
         (self.robot, self.index(cell))
     }
 
     /// Which neighbours of `cell` have not had their status given out (bits as in
     /// [`show_new_around`](MapAdversary::show_new_around)), changing nothing: the engine's
     /// debug builds check it against the robot's knowledge.
-    pub fn unshown_around(&self, cell: Cell) -> u8 {
+    pub(crate) fn unshown_around(&self, cell: Cell) -> u8 {
         cell.neighbours()
             .into_iter()
             .enumerate()
@@ -388,6 +388,70 @@ mod tests {
         for (name, free) in expect {
             let m = GridMap::bundled(name).unwrap();
             assert_eq!(m.free_count(), free, "{name}");
+        }
+    }
+
+    /// The map behind the trait object only, so that the engine takes its general path (one
+    /// `is_free` per neighbour, the knowledge's own neighbour mask).
+    #[derive(Debug)]
+    struct Opaque(MapAdversary);
+
+    impl GridAdversary for Opaque {
+        fn is_free(&mut self, cell: Cell, state: &RobotState) -> bool {
+            self.0.is_free(cell, state)
+        }
+
+        fn bound(&self) -> Bound {
+            self.0.bound()
+        }
+    }
+
+    #[test]
+    fn the_engines_map_path_reveals_exactly_what_the_general_path_reveals() {
+        use crate::game::grid::{GridGame, GridStatus, IllegalMove};
+        use crate::strategy::{Dfs, GridStrategy};
+        for name in ["maze-32-32-2", "room-32-32-4", "maze-128-128-2"] {
+            let map = GridMap::bundled(name).unwrap();
+            let start = map.default_start().unwrap();
+            let adversary = MapAdversary::new(map, start).unwrap();
+            let mut direct = GridGame::new(Box::new(adversary.clone()), 1_000_000);
+            let mut general = GridGame::new(Box::new(Opaque(adversary)), 1_000_000);
+            assert_eq!(direct.take_revealed(), general.take_revealed());
+            // A blocked step is refused the same way by both, and changes nothing.
+            let s = direct.state();
+            let blocked = Dir::ALL
+                .into_iter()
+                .find(|&d| s.known.is_blocked(s.position.step(d)))
+                .expect("the first free cell in reading order has a blocked neighbour");
+            let refused = direct.step(blocked);
+            assert!(
+                matches!(refused, Err(IllegalMove::Blocked(_))),
+                "{refused:?}"
+            );
+            assert_eq!(refused, general.step(blocked));
+            assert_eq!(direct.state().steps, 0);
+            let mut dfs = Dfs::new();
+            let mut moves = 0;
+            while direct.status() == GridStatus::Running {
+                let s = direct.state();
+                let Some(dir) = dfs.next_move(s.position, &s.known) else {
+                    break;
+                };
+                assert_eq!(direct.step(dir), general.step(dir));
+                assert_eq!(
+                    direct.take_revealed(),
+                    general.take_revealed(),
+                    "{name}, move {moves}"
+                );
+                moves += 1;
+            }
+            assert_eq!(direct.status(), GridStatus::Finished, "{name}");
+            assert_eq!(general.status(), GridStatus::Finished, "{name}");
+            let (a, b) = (&direct.state().known, &general.state().known);
+            assert_eq!(a.revealed_count(), b.revealed_count());
+            assert_eq!(a.visited_count(), b.visited_count());
+            // DFS enters every cell of the start's region once and leaves it once.
+            assert_eq!(moves, 2 * a.visited_count() - 2, "{name}");
         }
     }
 
