@@ -32,6 +32,23 @@ pub struct SearchArgs {
     /// Seconds between progress lines on standard error.
     #[arg(long, value_name = "S", default_value_t = 5)]
     pub progress_every: u64,
+    /// Give up after this many seconds of wall-clock time: the command then prints
+    /// `undecided after N s` with the node counts and exits with status 3 (decided runs exit
+    /// with 0, bad arguments and errors with 1).
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
+    pub time_limit: Option<f64>,
+}
+
+/// The exit status of a run stopped by `--time-limit` before it decided the question.
+pub const UNDECIDED_STATUS: u8 = 3;
+
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 && t <= 1e9 => Ok(t),
+        _ => Err(format!(
+            "a time limit is a number of seconds above 0 and at most 1e9, such as 240, not {s:?}"
+        )),
+    }
 }
 
 fn parse_box(s: &str) -> Result<(u32, u32), String> {
@@ -96,15 +113,36 @@ pub fn run(args: &SearchArgs) -> ExitCode {
     );
     let started = Instant::now();
     let done = (Mutex::new(false), Condvar::new());
-    let adversary_wins = std::thread::scope(|scope| {
-        scope.spawn(|| progress(&solver, &label, started, &done, args.progress_every));
-        let win = pool.install(|| solver.solve());
+    let deadline = args
+        .time_limit
+        .map(|t| started + Duration::from_secs_f64(t));
+    let answer = std::thread::scope(|scope| {
+        scope.spawn(|| {
+            progress(
+                &solver,
+                &label,
+                started,
+                deadline,
+                &done,
+                args.progress_every,
+            )
+        });
+        let answer = pool.install(|| solver.search());
         *done.0.lock().unwrap_or_else(|e| e.into_inner()) = true;
         done.1.notify_all();
-        win
+        answer
     });
     let elapsed = started.elapsed().as_secs_f64();
     let st = solver.stats();
+    let Some(adversary_wins) = answer else {
+        println!("{label}: undecided after {elapsed:.0} s (time limit)");
+        println!(
+            "robot nodes {}, memo hits {}, OPT computations {}, completions {}, time \
+             {elapsed:.2} s, threads {threads}, memo {} MiB",
+            st.robot_nodes, st.memo_hits, st.opt_calls, st.completions, args.memory_mb
+        );
+        return ExitCode::from(UNDECIDED_STATUS);
+    };
     println!(
         "{label}: {}",
         if adversary_wins {
@@ -160,25 +198,35 @@ pub fn run(args: &SearchArgs) -> ExitCode {
     }
 }
 
-/// Prints a progress line every `every` seconds until `done` is set.
+/// Prints a progress line every `every` seconds until `done` is set, and stops the solver at
+/// the `deadline`.
 fn progress(
     solver: &Solver,
     label: &str,
     started: Instant,
+    deadline: Option<Instant>,
     done: &(Mutex<bool>, Condvar),
     every: u64,
 ) {
     let (lock, cv) = done;
     let mut finished = lock.lock().unwrap_or_else(|e| e.into_inner());
     let mut last = 0u64;
+    let mut next_line = started + Duration::from_secs(every.max(1));
     while !*finished {
+        let now = Instant::now();
+        if deadline.is_some_and(|d| now >= d) {
+            solver.stop();
+            return;
+        }
+        let wake = deadline.map_or(next_line, |d| d.min(next_line));
         let (guard, _) = cv
-            .wait_timeout(finished, Duration::from_secs(every.max(1)))
+            .wait_timeout(finished, wake.saturating_duration_since(now))
             .unwrap_or_else(|e| e.into_inner());
         finished = guard;
-        if *finished {
-            break;
+        if *finished || Instant::now() < next_line {
+            continue;
         }
+        next_line += Duration::from_secs(every.max(1));
         let st = solver.stats();
         let t = started.elapsed().as_secs_f64();
         eprintln!(

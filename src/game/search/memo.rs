@@ -26,8 +26,31 @@ pub const UNKNOWN: Interval = Interval {
     hi: i32::MAX,
 };
 
-/// A slot: `[F, V, packed]`, packed = position + 1 (bits 0..8; 0 marks an empty slot), lo
-/// (bits 16..32) and hi (bits 32..48) as `i16`. Plain integers, so that a table is allocated
+/// What the memo knows about a robot node (F, V, p).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Entry {
+    /// Where need(F, V, p) lies.
+    pub need: Interval,
+    /// Committing P = F at this node wins only with at least this many steps (a lower bound
+    /// on the commit's exact need, `i32::MAX` when committing is illegal; an exact need `c`
+    /// once computed is also folded into `need.hi`, so a node with `s >= commit_from` whose
+    /// `need.hi` is larger must still evaluate the commit).
+    pub commit_from: i32,
+    /// The robot's move (a cell) that last refuted the adversary here, tried first on the next
+    /// visit with other steps.
+    pub refutation: Option<u32>,
+}
+
+/// Nothing known.
+pub const UNKNOWN_ENTRY: Entry = Entry {
+    need: UNKNOWN,
+    commit_from: 0,
+    refutation: None,
+};
+
+/// A slot: `[F, V, packed]`, packed = position + 1 (bits 0..8; 0 marks an empty slot), the
+/// refutation cell + 1 (bits 8..16, 0 = none), lo (bits 16..32), hi (bits 32..48) and
+/// commit_from (bits 48..64, 0 = nothing known) as `i16`. Plain integers, so that a table is allocated
 /// zeroed and its pages are only touched when used.
 type Slot = [u64; 3];
 
@@ -43,8 +66,20 @@ fn widen(v: i16) -> i32 {
     }
 }
 
-fn pack(at: u32, lo: i16, hi: i16) -> u64 {
-    u64::from(at + 1) | u64::from(lo as u16) << 16 | u64::from(hi as u16) << 32
+fn pack(at: u32, refutation: u8, lo: i16, hi: i16, commit_from: i16) -> u64 {
+    u64::from(at + 1)
+        | u64::from(refutation) << 8
+        | u64::from(lo as u16) << 16
+        | u64::from(hi as u16) << 32
+        | u64::from(commit_from as u16) << 48
+}
+
+fn slot_refutation(s: &Slot) -> u8 {
+    (s[2] >> 8) as u8
+}
+
+fn slot_commit_from(s: &Slot) -> i16 {
+    (s[2] >> 48) as u16 as i16
 }
 
 fn slot_at(s: &Slot) -> u32 {
@@ -98,7 +133,7 @@ impl Memo {
     }
 
     /// What is known about (F, V, p).
-    pub fn get(&self, free: Mask, visited: Mask, at: u32) -> Interval {
+    pub fn get(&self, free: Mask, visited: Mask, at: u32) -> Entry {
         let (shard, home) = self.home(free, visited, at);
         let slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
         for probe in 0..PROBES {
@@ -107,17 +142,37 @@ impl Memo {
                 break;
             }
             if s[0] == free && s[1] == visited && slot_at(s) == at + 1 {
-                return Interval {
-                    lo: widen(slot_lo(s)),
-                    hi: widen(slot_hi(s)),
+                return Entry {
+                    need: Interval {
+                        lo: widen(slot_lo(s)),
+                        hi: widen(slot_hi(s)),
+                    },
+                    commit_from: widen(slot_commit_from(s)),
+                    refutation: slot_refutation(s).checked_sub(1).map(u32::from),
                 };
             }
         }
-        UNKNOWN
+        UNKNOWN_ENTRY
     }
 
     /// Narrows what is known about (F, V, p) to its intersection with `known`.
     pub fn narrow(&self, free: Mask, visited: Mask, at: u32, known: Interval) {
+        self.learn(free, visited, at, known, 0, None);
+    }
+
+    /// Narrows what is known about (F, V, p) to its intersection with `known`, raises its
+    /// commit lower bound to `commit_from`, and records the robot's `refutation` if given.
+    pub fn learn(
+        &self,
+        free: Mask,
+        visited: Mask,
+        at: u32,
+        known: Interval,
+        commit_from: i32,
+        refutation: Option<u32>,
+    ) {
+        let commit_from = clamp16(commit_from).max(0);
+        let refutation = refutation.map_or(0, |c| c as u8 + 1);
         let (shard, home) = self.home(free, visited, at);
         let mut slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
         let n = self.slots_per_shard;
@@ -130,14 +185,26 @@ impl Memo {
                 *s = [
                     free,
                     visited,
-                    pack(at, clamp16(known.lo), clamp16(known.hi)),
+                    pack(
+                        at,
+                        refutation,
+                        clamp16(known.lo),
+                        clamp16(known.hi),
+                        commit_from,
+                    ),
                 ];
                 return;
             }
             if s[0] == free && s[1] == visited && slot_at(s) == at + 1 {
                 let lo = slot_lo(s).max(clamp16(known.lo));
                 let hi = slot_hi(s).min(clamp16(known.hi));
-                s[2] = pack(at, lo, hi);
+                let c = slot_commit_from(s).max(commit_from);
+                let r = if refutation != 0 {
+                    refutation
+                } else {
+                    slot_refutation(s)
+                };
+                s[2] = pack(at, r, lo, hi, c);
                 return;
             }
             let width = i32::from(slot_hi(s)) - i32::from(slot_lo(s));
@@ -149,12 +216,29 @@ impl Memo {
         slots[victim] = [
             free,
             visited,
-            pack(at, clamp16(known.lo), clamp16(known.hi)),
+            pack(
+                at,
+                refutation,
+                clamp16(known.lo),
+                clamp16(known.hi),
+                commit_from,
+            ),
         ];
     }
 }
 
-/// A bounded shared cache of OPT by polygon.
+/// What the [`OptCache`] knows about OPT of a polygon.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OptKnown {
+    /// OPT exactly.
+    Exact(u32),
+    /// A proven lower bound (the exact value was not needed yet).
+    AtLeast(u32),
+}
+
+const EXACT_FLAG: u64 = 1 << 32;
+
+/// A bounded shared cache of OPT (or a proven lower bound on it) by polygon.
 pub struct OptCache {
     shards: Vec<Mutex<Vec<[u64; 2]>>>,
     slots_per_shard: usize,
@@ -182,19 +266,26 @@ impl OptCache {
         )
     }
 
-    /// The cached OPT of `p` (which is never 0: it holds the start).
-    pub fn get(&self, p: Mask) -> Option<u32> {
+    /// What is known about OPT of `p` (which is never 0: it holds the start).
+    pub fn get(&self, p: Mask) -> Option<OptKnown> {
         let (shard, home) = self.home(p);
         let slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
         (0..PROBES)
             .map(|probe| slots[(home + probe) % self.slots_per_shard])
             .take_while(|s| s[0] != 0)
             .find(|s| s[0] == p)
-            .map(|s| s[1] as u32)
+            .map(|s| {
+                if s[1] & EXACT_FLAG != 0 {
+                    OptKnown::Exact(s[1] as u32)
+                } else {
+                    OptKnown::AtLeast(s[1] as u32)
+                }
+            })
     }
 
-    /// Stores OPT of `p` (replacing the home slot when the window is full).
-    pub fn put(&self, p: Mask, opt: u32) {
+    /// Stores what is known about OPT of `p` (replacing the home slot when the window is
+    /// full). An exact value is never replaced by a bound.
+    pub fn put(&self, p: Mask, known: OptKnown) {
         let (shard, home) = self.home(p);
         let mut slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
         let n = self.slots_per_shard;
@@ -202,7 +293,16 @@ impl OptCache {
             .map(|probe| (home + probe) % n)
             .find(|&i| slots[i][0] == 0 || slots[i][0] == p)
             .unwrap_or(home);
-        slots[at] = [p, u64::from(opt)];
+        if slots[at][0] == p && slots[at][1] & EXACT_FLAG != 0 {
+            return;
+        }
+        slots[at] = [
+            p,
+            match known {
+                OptKnown::Exact(v) => u64::from(v) | EXACT_FLAG,
+                OptKnown::AtLeast(v) => u64::from(v),
+            },
+        ];
     }
 }
 
@@ -213,7 +313,7 @@ mod tests {
     #[test]
     fn intervals_narrow_and_survive_a_full_table() {
         let m = Memo::with_bytes(1);
-        assert_eq!(m.get(3, 1, 0), UNKNOWN);
+        assert_eq!(m.get(3, 1, 0), UNKNOWN_ENTRY);
         m.narrow(
             3,
             1,
@@ -232,18 +332,37 @@ mod tests {
                 hi: 9,
             },
         );
-        assert_eq!(m.get(3, 1, 0), Interval { lo: 4, hi: 9 });
+        assert_eq!(m.get(3, 1, 0).need, Interval { lo: 4, hi: 9 });
+        assert_eq!(m.get(3, 1, 0).commit_from, 0);
+        // The commit bound only rises, and survives later narrowing.
+        m.learn(3, 1, 0, UNKNOWN, 7, Some(2));
+        m.learn(3, 1, 0, UNKNOWN, 5, None);
+        m.narrow(3, 1, 0, Interval { lo: 5, hi: 8 });
+        assert_eq!(
+            m.get(3, 1, 0),
+            Entry {
+                need: Interval { lo: 5, hi: 8 },
+                commit_from: 7,
+                refutation: Some(2),
+            }
+        );
+        m.learn(3, 1, 0, UNKNOWN, i32::MAX, Some(63));
+        assert_eq!(m.get(3, 1, 0).refutation, Some(63));
+        assert_eq!(m.get(3, 1, 0).commit_from, i32::MAX);
         // Far more keys than slots: every answer is either unknown or what was stored.
         for k in 1..100_000u64 {
             m.narrow(k, k, 1, Interval { lo: 1, hi: 2 });
         }
         for k in 1..100_000u64 {
-            let got = m.get(k, k, 1);
+            let got = m.get(k, k, 1).need;
             assert!(got == UNKNOWN || got == Interval { lo: 1, hi: 2 });
         }
         let c = OptCache::with_bytes(1);
-        c.put(0b111, 4);
-        assert_eq!(c.get(0b111), Some(4));
+        c.put(0b111, OptKnown::AtLeast(2));
+        assert_eq!(c.get(0b111), Some(OptKnown::AtLeast(2)));
+        c.put(0b111, OptKnown::Exact(4));
+        c.put(0b111, OptKnown::AtLeast(2));
+        assert_eq!(c.get(0b111), Some(OptKnown::Exact(4)));
         assert_eq!(c.get(0b101), None);
     }
 }

@@ -31,7 +31,7 @@ pub mod strategy;
 pub mod tours;
 
 use board::{Board, Mask, bit};
-use memo::{Interval, Memo, OptCache};
+use memo::{Interval, Memo, OptCache, OptKnown};
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -139,8 +139,9 @@ impl Cancel<'_> {
 enum Commit {
     /// P = F is not a legal final polygon (or its completion is too large to compute).
     Illegal,
-    /// It cannot win with the steps given (exact need not computed).
-    Hopeless,
+    /// It cannot win with the steps given (exact need not computed): it needs at least
+    /// this many steps.
+    Hopeless(i32),
     /// The adversary wins by committing iff s >= this.
     Need(i32),
 }
@@ -161,6 +162,9 @@ pub struct Solver {
     opts: OptCache,
     counters: Counters,
     parallel_depth: u32,
+    /// Set by [`Solver::stop`]: every node then answers `Cancelled`, so nothing more is
+    /// stored and the root returns at once.
+    stopped: AtomicBool,
 }
 
 impl Solver {
@@ -173,6 +177,7 @@ impl Solver {
             opts: OptCache::with_bytes(memory_bytes / 8),
             counters: Counters::default(),
             parallel_depth: if parallel { 12 } else { 0 },
+            stopped: AtomicBool::new(false),
         }
     }
 
@@ -206,31 +211,75 @@ impl Solver {
         (free, visited, known)
     }
 
-    /// Whether the adversary certifies the ratio in the box.
+    /// Whether the adversary certifies the ratio in the box (the search runs to the end:
+    /// nothing may call [`Solver::stop`] meanwhile).
     pub fn solve(&self) -> bool {
+        self.search()
+            .expect("solve() runs to the end; a stoppable run calls search()")
+    }
+
+    /// Whether the adversary certifies the ratio in the box, or `None` if [`Solver::stop`]
+    /// was called before the search decided it.
+    pub fn search(&self) -> Option<bool> {
         let (free, visited, known) = self.root();
         let root = Cancel {
             flag: AtomicBool::new(false),
             parent: None,
         };
-        let r = self.adversary(free, visited, known, 1, 1, 0, &root);
-        debug_assert_ne!(r, Outcome::Cancelled, "the root is never cancelled");
-        r == Outcome::AdversaryWins
+        match self.adversary(free, visited, known, 1, 1, 0, &root) {
+            Outcome::AdversaryWins => Some(true),
+            Outcome::RobotWins => Some(false),
+            Outcome::Cancelled => None,
+        }
+    }
+
+    /// Makes a running [`Solver::search`] give up soon (from any thread): it returns `None`
+    /// unless it has already decided. Nothing undecided is stored in the memo.
+    pub fn stop(&self) {
+        self.stopped.store(true, Ordering::Relaxed);
     }
 
     /// OPT of `p`, cached.
     pub fn opt(&self, p: Mask) -> u32 {
-        if let Some(o) = self.opts.get(p) {
-            return o;
+        match self.opt_at_most(p, u32::MAX) {
+            Ok(o) => o,
+            Err(_) => unreachable!("OPT is finite"),
         }
+    }
+
+    /// OPT of `p` if it is at most `limit`, else `Err` with a proven lower bound above
+    /// `limit`; what is learnt is cached (a bound lets a later query start above it).
+    fn opt_at_most(&self, p: Mask, limit: u32) -> Result<u32, u32> {
+        let known = match self.opts.get(p) {
+            Some(OptKnown::Exact(o)) => return if o <= limit { Ok(o) } else { Err(o) },
+            Some(OptKnown::AtLeast(lb)) if lb > limit => return Err(lb),
+            Some(OptKnown::AtLeast(lb)) => lb,
+            None => 0,
+        };
         self.counters.opt_calls.fetch_add(1, Ordering::Relaxed);
-        let o = with_tours(|t| t.opt(&self.problem.board, p));
-        self.opts.put(p, o);
-        o
+        let r = with_tours(|t| t.opt_at_most(&self.problem.board, p, known, limit));
+        self.opts.put(
+            p,
+            match r {
+                Ok(o) => OptKnown::Exact(o),
+                Err(lb) => OptKnown::AtLeast(lb),
+            },
+        );
+        r
+    }
+
+    /// The best lower bound on OPT of `p` known without search (cached bound or exact value,
+    /// else the colour bound).
+    fn opt_lower_bound(&self, p: Mask) -> u32 {
+        match self.opts.get(p) {
+            Some(OptKnown::Exact(o) | OptKnown::AtLeast(o)) => o,
+            None => cheap_opt_bound(&self.problem.board, p),
+        }
     }
 
     /// The exact value of committing P = F at (F, V, p); with `steps`, may answer
-    /// [`Commit::Hopeless`] without computing OPT when a cheap bound shows it cannot win.
+    /// [`Commit::Hopeless`] without the exact need when bounds show that it cannot win with
+    /// that many steps.
     fn commit(&self, free: Mask, visited: Mask, at: u32, steps: Option<i32>) -> Commit {
         let b = &self.problem.board;
         if !b.is_simple(free) || (self.problem.need_exit && b.exit_of(free).is_none()) {
@@ -239,15 +288,13 @@ impl Solver {
         if let Some(s) = steps {
             // Hopeless if even a greedy (too long) completion and the best known lower bound
             // on OPT leave the robot's value short of what the ratio needs.
-            let opt_lb = self
-                .opts
-                .get(free)
-                .unwrap_or_else(|| cheap_opt_bound(b, free));
+            let opt_lb = self.opt_lower_bound(free);
             let Some(ub) = greedy_completion(b, free, visited, at) else {
                 return Commit::Illegal;
             };
-            if s + (ub as i32) < self.problem.value_needed(opt_lb) {
-                return Commit::Hopeless;
+            let from = self.problem.value_needed(opt_lb) - ub as i32;
+            if s < from {
+                return Commit::Hopeless(from);
             }
         }
         self.counters.completions.fetch_add(1, Ordering::Relaxed);
@@ -255,12 +302,16 @@ impl Solver {
             return Commit::Illegal;
         };
         let mc = mc as i32;
-        if let Some(s) = steps
-            && self.problem.value_needed(cheap_opt_bound(b, free)) - mc > s
-        {
-            return Commit::Hopeless;
+        let Some(s) = steps else {
+            return Commit::Need(self.problem.value_needed(self.opt(free)) - mc);
+        };
+        // Committing wins with s steps iff B (s + mc) >= A OPT, i.e. OPT <= this limit: OPT
+        // is searched only that far.
+        let limit = (i64::from(self.problem.den) * i64::from(s + mc)) / i64::from(self.problem.num);
+        match self.opt_at_most(free, limit.clamp(0, i64::from(u32::MAX)) as u32) {
+            Ok(opt) => Commit::Need(self.problem.value_needed(opt) - mc),
+            Err(lb) => Commit::Hopeless(self.problem.value_needed(lb) - mc),
         }
-        Commit::Need(self.problem.value_needed(self.opt(free)) - mc)
     }
 
     /// The exact need of committing at (F, V, p), if the commit is legal.
@@ -272,7 +323,7 @@ impl Solver {
     }
 
     /// The robot's moves from `at`: every seen-free unvisited cell with its distance through
-    /// visited cells, nearest first.
+    /// visited cells, nearest first (then in cell order).
     fn moves(&self, free: Mask, visited: Mask, at: u32) -> Vec<(u32, i32)> {
         let b = &self.problem.board;
         let mut out = Vec::new();
@@ -345,15 +396,15 @@ impl Solver {
         depth: u32,
         cancel: &Cancel<'_>,
     ) -> Outcome {
-        if cancel.is_set() {
+        if cancel.is_set() || self.stopped.load(Ordering::Relaxed) {
             return Outcome::Cancelled;
         }
         let e = self.memo.get(free, visited, at);
-        if s >= e.hi {
+        if s >= e.need.hi {
             self.counters.memo_hits.fetch_add(1, Ordering::Relaxed);
             return Outcome::AdversaryWins;
         }
-        if s <= e.lo {
+        if s <= e.need.lo {
             self.counters.memo_hits.fetch_add(1, Ordering::Relaxed);
             return Outcome::RobotWins;
         }
@@ -363,11 +414,44 @@ impl Solver {
                 .narrow(free, visited, at, Interval { lo, hi: i32::MAX });
             Outcome::RobotWins
         };
-        let commit = self.commit(free, visited, at, Some(s));
+        // What committing is worth; skipped when an earlier visit showed it needs more steps.
+        let commit = if s >= e.commit_from {
+            let commit = self.commit(free, visited, at, Some(s));
+            let (hi, commit_from) = match commit {
+                Commit::Illegal => (i32::MAX, i32::MAX),
+                Commit::Hopeless(from) => (i32::MAX, from),
+                Commit::Need(c) => (c, c),
+            };
+            self.memo.learn(
+                free,
+                visited,
+                at,
+                Interval {
+                    lo: i32::MIN,
+                    hi,
+                },
+                commit_from,
+                None,
+            );
+            commit
+        } else {
+            Commit::Hopeless(e.commit_from)
+        };
         if free & !visited == 0 {
-            // Terminal: the polygon is F, the robot walks home.
+            // Terminal: the polygon is F, the robot walks home; the commit's need is the need.
             return match commit {
-                Commit::Hopeless => robot_wins(s),
+                Commit::Hopeless(from) => {
+                    self.memo.narrow(
+                        free,
+                        visited,
+                        at,
+                        Interval {
+                            lo: from - 1,
+                            hi: i32::MAX,
+                        },
+                    );
+                    Outcome::RobotWins
+                }
                 Commit::Illegal => robot_wins(i32::MAX - 1),
                 Commit::Need(c) => {
                     self.memo
@@ -384,43 +468,62 @@ impl Solver {
         if let Commit::Need(c) = commit {
             hi = c;
             if s >= c {
-                self.memo.narrow(
-                    free,
-                    visited,
-                    at,
-                    Interval {
-                        lo: i32::MIN,
-                        hi: c,
-                    },
-                );
                 return Outcome::AdversaryWins;
             }
         }
-        let moves = self.moves(free, visited, at);
+        let mut moves = self.moves(free, visited, at);
+        // Nearest first; among equally near cells, the one with the most blocked or
+        // out-of-box neighbours (following the walls leaves fewer pockets to come back for,
+        // so the robot's refutation is usually found first).
+        let b = &self.problem.board;
+        let walls = |f: u32| {
+            let nb = b.neighbours(f);
+            4 - nb.count_ones() + (nb & known & !free).count_ones()
+        };
+        moves.sort_by_key(|&(f, d)| (d, std::cmp::Reverse(walls(f))));
+        // The move that refuted the adversary on an earlier visit (with fewer steps) first.
+        if let Some(r) = e.refutation
+            && let Some(i) = moves.iter().position(|&(f, _)| f == r)
+        {
+            moves[..=i].rotate_right(1);
+        }
+        let mut refutation = None;
         let child = |&(f, d): &(u32, i32), c: &Cancel<'_>| {
             self.adversary(free, visited | bit(f), known, f, s + d, depth + 1, c)
         };
         let outcome = if depth < self.parallel_depth && moves.len() > 1 {
-            let group = Cancel {
-                flag: AtomicBool::new(false),
-                parent: Some(cancel),
-            };
-            let results: Vec<Outcome> = moves
-                .par_iter()
-                .map(|m| {
-                    let r = child(m, &group);
-                    if r == Outcome::RobotWins {
-                        group.flag.store(true, Ordering::Relaxed);
+            // Young brothers wait: the first (most promising) move alone, the others in
+            // parallel only if it fails, so a good move order wastes no work on siblings.
+            match child(&moves[0], cancel) {
+                Outcome::AdversaryWins => {
+                    let group = Cancel {
+                        flag: AtomicBool::new(false),
+                        parent: Some(cancel),
+                    };
+                    let results: Vec<Outcome> = moves[1..]
+                        .par_iter()
+                        .map(|m| {
+                            let r = child(m, &group);
+                            if r == Outcome::RobotWins {
+                                group.flag.store(true, Ordering::Relaxed);
+                            }
+                            r
+                        })
+                        .collect();
+                    if let Some(i) = results.iter().position(|&r| r == Outcome::RobotWins) {
+                        refutation = Some(moves[i + 1].0);
+                        Outcome::RobotWins
+                    } else if results.contains(&Outcome::Cancelled) {
+                        Outcome::Cancelled
+                    } else {
+                        Outcome::AdversaryWins
                     }
-                    r
-                })
-                .collect();
-            if results.contains(&Outcome::RobotWins) {
-                Outcome::RobotWins
-            } else if results.contains(&Outcome::Cancelled) {
-                Outcome::Cancelled
-            } else {
-                Outcome::AdversaryWins
+                }
+                Outcome::RobotWins => {
+                    refutation = Some(moves[0].0);
+                    Outcome::RobotWins
+                }
+                Outcome::Cancelled => Outcome::Cancelled,
             }
         } else {
             let mut outcome = Outcome::AdversaryWins;
@@ -428,6 +531,7 @@ impl Solver {
                 match child(m, cancel) {
                     Outcome::AdversaryWins => {}
                     other => {
+                        refutation = Some(m.0);
                         outcome = other;
                         break;
                     }
@@ -436,7 +540,20 @@ impl Solver {
             outcome
         };
         match outcome {
-            Outcome::RobotWins => robot_wins(s),
+            Outcome::RobotWins => {
+                self.memo.learn(
+                    free,
+                    visited,
+                    at,
+                    Interval {
+                        lo: s,
+                        hi: i32::MAX,
+                    },
+                    0,
+                    refutation,
+                );
+                Outcome::RobotWins
+            }
             Outcome::AdversaryWins => {
                 self.memo.narrow(
                     free,
@@ -449,13 +566,7 @@ impl Solver {
                 );
                 Outcome::AdversaryWins
             }
-            Outcome::Cancelled => {
-                if hi < i32::MAX {
-                    self.memo
-                        .narrow(free, visited, at, Interval { lo: i32::MIN, hi });
-                }
-                Outcome::Cancelled
-            }
+            Outcome::Cancelled => Outcome::Cancelled,
         }
     }
 

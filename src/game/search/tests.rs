@@ -41,6 +41,8 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
     let mut rng = Pcg64::seed_from_u64(11);
     let mut tours = Tours::new();
     let mut checked = 0;
+    // Completions by each of the two exact methods.
+    let (mut by_ida, mut by_held_karp) = (0, 0);
     for (rows, cols, trials) in [(4, 5, 150), (5, 6, 60), (3, 7, 60)] {
         let b = Board::new(rows, cols).unwrap();
         for _ in 0..trials {
@@ -72,20 +74,25 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
                 SearchLimit::default(),
             );
             let ours = tours.completion(&b, p, visited, at);
-            if (p & !visited).count_ones() <= super::tours::MAX_COMPLETION_CELLS {
-                assert_eq!(
-                    ours.map(u64::from),
-                    theirs,
-                    "completion of {p:x} from {at}, V {visited:x}"
-                );
+            assert_eq!(
+                ours.map(u64::from),
+                theirs,
+                "completion of {p:x} from {at}, V {visited:x}"
+            );
+            if (p & !visited).count_ones() > super::tours::HELD_KARP_CELLS {
+                by_ida += 1;
             } else {
-                assert_eq!(ours, None);
+                by_held_karp += 1;
             }
             assert_eq!(b.is_simple(p), poly.is_simple(), "simplicity of {p:x}");
             checked += 1;
         }
     }
     assert_eq!(checked, 270);
+    assert!(
+        by_ida >= 20 && by_held_karp >= 20,
+        "both methods checked: IDA* {by_ida}, Held-Karp {by_held_karp}"
+    );
 }
 
 #[test]
@@ -119,10 +126,9 @@ fn the_greedy_completion_is_an_upper_bound_and_exact_when_nothing_is_left() {
             visited |= frontier & frontier.wrapping_neg();
         }
         let at = 63 - visited.leading_zeros();
-        let Some(exact) = tours.completion(&b, p, visited, at) else {
-            assert!((p & !visited).count_ones() > super::tours::MAX_COMPLETION_CELLS);
-            continue;
-        };
+        let exact = tours
+            .completion(&b, p, visited, at)
+            .expect("a connected polygon has a completion");
         let greedy = super::tours::greedy_completion(&b, p, visited, at).unwrap();
         assert!(exact <= greedy, "{p:x} {visited:x} {at}");
         if visited == p {

@@ -7,12 +7,15 @@
 //! revisit moves, like the foundation's, with stronger admissible bounds: components and
 //! leaves of the unvisited set, a distance bound, the chessboard colour count, and at the root
 //! the bridge / 2-edge-connected-component bound. The completion (from `p` with `V` visited,
-//! cover the rest of F, end at cell 0) is a Held-Karp over the unvisited cells.
+//! cover the rest of F, end at cell 0) is a Held-Karp over the unvisited cells when there are
+//! few of them, and otherwise the same IDA* as OPT started from (p, V): Held-Karp's 2^k k^2
+//! grows too fast, while the IDA*'s bounds keep it small on box polygons.
 
 use super::board::{Board, Mask, UNREACHED, bit};
 
-/// The most unvisited cells [`Tours::completion`] handles (Held-Karp is 2^k k^2).
-pub const MAX_COMPLETION_CELLS: u32 = 14;
+/// The most unvisited cells for which [`Tours::completion`] uses Held-Karp (2^k k^2 steps);
+/// above, it uses the IDA*.
+pub const HELD_KARP_CELLS: u32 = 8;
 
 const TABLE_BITS: u32 = 20;
 const INFINITE: u32 = 1 << 20;
@@ -50,6 +53,8 @@ pub struct Tours {
     polygon: Mask,
     leaves: Mask,
     home: [u8; 64],
+    /// `home_rings[d]`: the polygon's cells at distance `d` from cell 0.
+    home_rings: [Mask; 65],
 }
 
 impl Default for Tours {
@@ -64,23 +69,80 @@ impl Tours {
         Tours {
             table: vec![[0u64; 2]; 1 << TABLE_BITS],
             stamp: 0,
-            held_karp: vec![INFINITE; (1 << MAX_COMPLETION_CELLS) * MAX_COMPLETION_CELLS as usize],
+            held_karp: vec![INFINITE; (1 << HELD_KARP_CELLS) * HELD_KARP_CELLS as usize],
             polygon: 0,
             leaves: 0,
             home: [UNREACHED; 64],
+            home_rings: [0; 65],
         }
     }
 
     /// OPT of the connected polygon `p` (which holds cell 0): the length of a shortest closed
     /// walk from cell 0 visiting every cell.
     pub fn opt(&mut self, b: &Board, p: Mask) -> u32 {
-        debug_assert!(p & 1 == 1, "the polygon holds the start");
+        match self.opt_at_most(b, p, 0, u32::MAX) {
+            Ok(opt) => opt,
+            Err(_) => unreachable!("no bound below OPT is infinite"),
+        }
+    }
+
+    /// A lower bound on OPT of `p` without search: the root estimate and the bridge bound,
+    /// at least `known`, with the parity of a closed walk.
+    pub fn opt_lower_bound(&mut self, b: &Board, p: Mask, known: u32) -> u32 {
         let n = p.count_ones();
         if n == 1 {
             return 0;
         }
+        self.prepare(b, p);
+        self.root_bound(b, p).max(known)
+    }
+
+    fn root_bound(&self, b: &Board, p: Mask) -> u32 {
+        let n = p.count_ones();
+        let mut lb = self.estimate(b, 0, p & !1).max(1);
+        lb = lb.max(bridge_bound(b, p).saturating_sub(n - 1));
+        // A closed walk has even length: n - 1 + revisits is even.
+        if (n - 1 + lb) % 2 == 1 {
+            lb += 1;
+        }
+        n - 1 + lb
+    }
+
+    /// OPT of `p` if it is at most `limit` (`Ok`), else `Err` with a lower bound above
+    /// `limit`. `known` is a lower bound on OPT already proven (0 if none): the IDA* starts
+    /// there, so asking again with a larger limit repeats no iteration.
+    pub fn opt_at_most(&mut self, b: &Board, p: Mask, known: u32, limit: u32) -> Result<u32, u32> {
+        debug_assert!(p & 1 == 1, "the polygon holds the start");
+        let n = p.count_ones();
+        if n == 1 {
+            return Ok(0);
+        }
+        self.prepare(b, p);
+        let mut length = self.root_bound(b, p).max(known);
+        // A closed walk has even length.
+        if length % 2 == 1 {
+            length += 1;
+        }
+        while length <= limit {
+            if self.dfs(b, 0, 1, (length - (n - 1)) as i32) {
+                return Ok(length);
+            }
+            length += 2;
+        }
+        Err(length)
+    }
+
+    /// Sets up the IDA* on polygon `p`: distances home, leaves, a fresh failure table.
+    fn prepare(&mut self, b: &Board, p: Mask) {
         self.polygon = p;
         self.home = b.distances(p, 0);
+        self.home_rings = [0; 65];
+        let mut t = p;
+        while t != 0 {
+            let u = t.trailing_zeros();
+            t &= t - 1;
+            self.home_rings[usize::from(self.home[u as usize].min(64))] |= bit(u);
+        }
         self.leaves = 0;
         let mut t = p & !1;
         while t != 0 {
@@ -95,27 +157,29 @@ impl Tours {
             self.table.fill([0, 0]);
             self.stamp = 1;
         }
-        let mut lb = self.estimate(b, 0, p & !1).max(1);
-        lb = lb.max(bridge_bound(b, p).saturating_sub(n - 1));
-        // A closed walk has even length: n - 1 + revisits is even.
-        if (n - 1 + lb) % 2 == 1 {
-            lb += 1;
-        }
-        let mut budget = lb;
-        loop {
-            if self.dfs(b, 0, 1, budget as i32) {
-                return n - 1 + budget;
-            }
-            budget += 2;
-        }
     }
 
     /// Admissible estimate of the revisit moves needed from `x` with `unvisited` left.
     fn estimate(&self, b: &Board, x: u32, unvisited: Mask) -> u32 {
-        let mut h = b.components(unvisited);
-        h = h.max(colour_bound(b, x, unvisited));
-        h = h.max((unvisited & self.leaves).count_ones());
-        // Walk to the nearest unvisited cell, then at least home from the closest one.
+        let h = (unvisited & self.leaves)
+            .count_ones()
+            .max(colour_bound(b, x, unvisited))
+            .max(self.distance_bound(b, x, unvisited));
+        h.max(b.components(unvisited))
+    }
+
+    /// Whether [`Tours::estimate`] exceeds `budget`, trying the cheap bounds first (the
+    /// component count, a flood fill per component, only when the others do not decide).
+    fn exceeds(&self, b: &Board, x: u32, unvisited: Mask, budget: u32) -> bool {
+        (unvisited & self.leaves).count_ones() > budget
+            || colour_bound(b, x, unvisited) > budget
+            || self.distance_bound(b, x, unvisited) > budget
+            || b.components(unvisited) > budget
+    }
+
+    /// Walk to the nearest unvisited cell, then at least home from the closest one: every
+    /// step but the one entering the first unvisited cell is a revisit.
+    fn distance_bound(&self, b: &Board, x: u32, unvisited: Mask) -> u32 {
         let mut frontier = bit(x);
         let mut seen = frontier;
         let mut d = 0u32;
@@ -124,14 +188,11 @@ impl Tours {
             seen |= frontier;
             d += 1;
         }
-        let mut nearest_home = u32::from(UNREACHED);
-        let mut t = unvisited;
-        while t != 0 {
-            let u = t.trailing_zeros();
-            t &= t - 1;
-            nearest_home = nearest_home.min(u32::from(self.home[u as usize]));
+        let mut nearest_home = 0;
+        while self.home_rings[nearest_home] & unvisited == 0 {
+            nearest_home += 1;
         }
-        h.max((d + nearest_home).saturating_sub(1))
+        (d + nearest_home as u32).saturating_sub(1)
     }
 
     fn slot(visited: Mask, at: u32) -> usize {
@@ -146,7 +207,7 @@ impl Tours {
             return i32::from(self.home[x as usize]) <= budget;
         }
         let unvisited = p & !visited;
-        if self.estimate(b, x, unvisited) as i32 > budget {
+        if budget < 0 || self.exceeds(b, x, unvisited, budget as u32) {
             return false;
         }
         let h = Tours::slot(visited, x);
@@ -194,8 +255,8 @@ impl Tours {
     }
 
     /// The shortest walk from `p` that visits every cell of `free` not in `visited` and ends
-    /// on cell 0, moving inside `free`; `None` if more than [`MAX_COMPLETION_CELLS`] cells are
-    /// unvisited or some cell is unreachable.
+    /// on cell 0, moving inside `free`; `None` if some cell is unreachable. `visited` holds
+    /// cell 0 and `p`.
     pub fn completion(&mut self, b: &Board, free: Mask, visited: Mask, p: u32) -> Option<u32> {
         let unvisited = free & !visited;
         let k = unvisited.count_ones();
@@ -203,12 +264,50 @@ impl Tours {
         if k == 0 {
             return reachable(from_p[0]);
         }
-        if k > MAX_COMPLETION_CELLS {
-            return None;
+        let mut t = unvisited;
+        while t != 0 {
+            reachable(from_p[t.trailing_zeros() as usize])?;
+            t &= t - 1;
         }
-        let k = k as usize;
-        let mut targets = [0u32; MAX_COMPLETION_CELLS as usize];
-        let mut dist = [[0u32; MAX_COMPLETION_CELLS as usize + 1]; MAX_COMPLETION_CELLS as usize];
+        reachable(from_p[0])?;
+        if k > HELD_KARP_CELLS {
+            return Some(self.completion_ida(b, free, visited, p));
+        }
+        self.completion_held_karp(b, free, unvisited, from_p)
+    }
+
+    /// The completion by IDA* on the revisit moves (every cell of `free` reachable from `p`).
+    fn completion_ida(&mut self, b: &Board, free: Mask, visited: Mask, p: u32) -> u32 {
+        debug_assert!(visited & 1 == 1, "cell 0 is visited");
+        self.prepare(b, free);
+        let unvisited = free & !visited;
+        let k = unvisited.count_ones();
+        let mut budget = self.estimate(b, p, unvisited);
+        // The cells entered alternate colours: the length k + budget has the parity of the
+        // colours of p and cell 0.
+        let parity = u32::from(b.black() >> p & 1 == 0);
+        if (k + budget) % 2 != parity {
+            budget += 1;
+        }
+        loop {
+            if self.dfs(b, p, visited, budget as i32) {
+                return k + budget;
+            }
+            budget += 2;
+        }
+    }
+
+    /// The completion by Held-Karp over the at most [`HELD_KARP_CELLS`] unvisited cells.
+    fn completion_held_karp(
+        &mut self,
+        b: &Board,
+        free: Mask,
+        unvisited: Mask,
+        from_p: [u8; 64],
+    ) -> Option<u32> {
+        let k = unvisited.count_ones() as usize;
+        let mut targets = [0u32; HELD_KARP_CELLS as usize];
+        let mut dist = [[0u32; HELD_KARP_CELLS as usize + 1]; HELD_KARP_CELLS as usize];
         let mut t = unvisited;
         for slot in targets.iter_mut().take(k) {
             *slot = t.trailing_zeros();
@@ -222,7 +321,7 @@ impl Tours {
             dist[i][k] = reachable(d[0])?;
         }
         let full = (1usize << k) - 1;
-        let kk = MAX_COMPLETION_CELLS as usize;
+        let kk = HELD_KARP_CELLS as usize;
         let hk = &mut self.held_karp;
         for s in 1..=full {
             hk[s * kk..s * kk + k].fill(INFINITE);
