@@ -34,7 +34,7 @@ pub struct SearchArgs {
     pub progress_every: u64,
     /// Give up after this many seconds of wall-clock time: the command then prints
     /// `undecided after N s` with the node counts and exits with status 3 (decided runs exit
-    /// with 0, bad arguments and errors with 1).
+    /// with 0, rejected arguments and errors with 1 or 2).
     #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
     pub time_limit: Option<f64>,
 }

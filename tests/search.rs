@@ -57,6 +57,14 @@ fn two_threads_give_the_same_answers_as_one() {
 }
 
 #[test]
+fn a_stopped_search_decides_nothing() {
+    let solver = Solver::new(Problem::new(4, 5, 9, 8, true).unwrap(), MEMORY, false);
+    solver.stop();
+    assert_eq!(solver.search(), None);
+    assert_eq!(solver.stats().robot_nodes, 0);
+}
+
+#[test]
 fn a_tiny_memo_still_gives_exact_answers() {
     // 1 MiB, 37 000 slots for 70 000 robot nodes: entries are replaced all the time, the answers must not change.
     for (num, den, expected) in [(9, 8, true), (2251, 2000, false)] {
@@ -293,6 +301,30 @@ fn the_command_answers_writes_a_table_and_rejects_bad_input() {
         .output()
         .unwrap();
     assert!(String::from_utf8_lossy(&o.stdout).contains("no exit: robot wins"));
+    // A budget far below the run's length (5 x 5 at 8/7 expands hundreds of thousands of
+    // robot nodes): undecided, with its own exit status.
+    let o = Command::new(bin)
+        .args([
+            "search-adversary",
+            "--box",
+            "5x5",
+            "--ratio",
+            "8/7",
+            "--threads",
+            "1",
+            "--time-limit",
+            "0.05",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "{stdout}");
+    assert!(
+        stdout.starts_with(
+            "box 5x5 ratio 8/7 exit required: undecided after 0 s (time limit)\nrobot nodes "
+        ),
+        "{stdout}"
+    );
     for (args, needle) in [
         (vec!["--box", "9x9", "--ratio", "7/6"], "at most 64 cells"),
         (vec!["--box", "4by5", "--ratio", "7/6"], "a box is RxW"),
@@ -301,6 +333,10 @@ fn the_command_answers_writes_a_table_and_rejects_bad_input() {
         (
             vec!["--box", "4x5", "--ratio", "7/6", "--memory-mb", "0"],
             "--memory-mb",
+        ),
+        (
+            vec!["--box", "4x5", "--ratio", "7/6", "--time-limit", "0"],
+            "a time limit is a number of seconds above 0",
         ),
     ] {
         let o = Command::new(bin)

@@ -426,10 +426,7 @@ impl Solver {
                 free,
                 visited,
                 at,
-                Interval {
-                    lo: i32::MIN,
-                    hi,
-                },
+                Interval { lo: i32::MIN, hi },
                 commit_from,
                 None,
             );

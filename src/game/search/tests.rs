@@ -54,6 +54,16 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
                 .expect("small polygons are solved")
                 .len() as u32;
             assert_eq!(opt, theirs, "OPT of {p:x} in {rows}x{cols}");
+            // The bounded query: exact when OPT is within the limit, else a proven bound
+            // above the limit, from which a later query resumes.
+            assert_eq!(tours.opt_at_most(&b, p, 0, opt), Ok(opt));
+            if opt >= 2 {
+                let Err(lb) = tours.opt_at_most(&b, p, 0, opt - 2) else {
+                    panic!("OPT of {p:x} is not at most {}", opt - 2);
+                };
+                assert!(lb > opt - 2 && lb <= opt, "bound {lb} of {p:x}, OPT {opt}");
+                assert_eq!(tours.opt_at_most(&b, p, lb, opt + 4), Ok(opt));
+            }
             assert!(cheap_opt_bound(&b, p) <= opt);
             assert!(bridge_bound(&b, p) <= opt, "bridge bound of {p:x}");
             // A visited set: a connected prefix of a growth from 0, the robot on one of them.
