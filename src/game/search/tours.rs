@@ -86,17 +86,8 @@ impl Tours {
         }
     }
 
-    /// A lower bound on OPT of `p` without search: the root estimate and the bridge bound,
-    /// at least `known`, with the parity of a closed walk.
-    pub fn opt_lower_bound(&mut self, b: &Board, p: Mask, known: u32) -> u32 {
-        let n = p.count_ones();
-        if n == 1 {
-            return 0;
-        }
-        self.prepare(b, p);
-        self.root_bound(b, p).max(known)
-    }
-
+    /// The root estimate and the bridge bound of the prepared polygon `p`, as a length with
+    /// the parity of a closed walk.
     fn root_bound(&self, b: &Board, p: Mask) -> u32 {
         let n = p.count_ones();
         let mut lb = self.estimate(b, 0, p & !1).max(1);
