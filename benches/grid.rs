@@ -15,8 +15,11 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_mai
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::adversary::map::BUNDLED_MAPS;
 use lowerbound::game::engine::{Game, GameSpec};
-use lowerbound::game::grid::{Dir, GridGame, GridStatus, grid_result, moves_to_string};
+use lowerbound::game::grid::{
+    Cell, Dir, GridGame, GridStatus, grid_result, grid_result_with, moves_to_string,
+};
 use lowerbound::game::line::{LineCommand, LineGame, Side, Status};
+use lowerbound::game::offline;
 use lowerbound::strategy::line::{geometric_values, turn_points};
 use lowerbound::strategy::{Dfs, GridStrategy, SmartDfs, play_grid};
 use num_bigint::BigInt;
@@ -226,6 +229,15 @@ fn certify_benches(c: &mut Criterion) {
         assert_eq!(play_grid(&mut game, &mut Dfs::new()), GridStatus::Finished);
         group.bench_function(map, |b| {
             b.iter(|| black_box(grid_result(black_box(&game)).expect("finished")))
+        });
+        // What the last move's reply pays when the server certified the map's polygon while
+        // the game was played (lowerbound::live does so for fixed maps).
+        let polygon = game.final_polygon_in_advance().expect("a fixed map");
+        let certificate = offline::certify(&polygon, Cell::ORIGIN).expect("certified");
+        group.bench_function(format!("{map}, certified in advance"), |b| {
+            b.iter(|| {
+                black_box(grid_result_with(black_box(&game), Some(&certificate)).expect("finished"))
+            })
         });
     }
     group.finish();

@@ -6,6 +6,8 @@
 
 use lowerbound::client::strategy_for;
 use lowerbound::game::engine::{Game, GameSpec, GameStatus};
+use lowerbound::game::grid::Cell as GridCell;
+use lowerbound::game::offline;
 use proptest::prelude::*;
 use serde_json::{Value, json};
 use std::collections::HashMap;
@@ -116,6 +118,14 @@ fn play(
     }
     let result = game.result().expect("an ended game has a result");
     prop_assert_eq!(result["status"].as_str(), Some("finished"));
+    // A fixed map's polygon is known, and certified, before the first move; the result
+    // scored with that certificate is the one scored at the end.
+    let in_advance = game.final_polygon_in_advance();
+    prop_assert_eq!(in_advance.is_some(), adversary == "grid/map@1");
+    if let Some(polygon) = in_advance {
+        let certificate = offline::certify(&polygon, GridCell::ORIGIN).unwrap();
+        prop_assert_eq!(game.result_with(Some(&certificate)), Some(result.clone()));
+    }
     // The final polygon agrees with every reveal and contains every visited cell.
     let polygon = &result["polygon"];
     let rows: Vec<Vec<char>> = polygon["rows"]

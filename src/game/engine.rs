@@ -7,6 +7,7 @@
 use crate::game::adversary::{self, SetupError};
 use crate::game::grid::{self, Dir, GridGame, GridStatus};
 use crate::game::line::{self, LineCommand, LineGame, RayCommand, RaysGame};
+use crate::game::offline::Certificate;
 use crate::game::{AdversaryInfo, Family};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -268,10 +269,25 @@ impl Game {
     /// The scored result with its certificate, once the game has ended. This can be costly on
     /// large maps (it certifies OPT); callers compute it once and keep it.
     pub fn result(&self) -> Option<Value> {
+        self.result_with(None)
+    }
+
+    /// [`Game::result`] with the certificate of [`Game::final_polygon_in_advance`] computed
+    /// beforehand, which a finished grid game then uses instead of certifying its polygon.
+    pub fn result_with(&self, certified_in_advance: Option<&Certificate>) -> Option<Value> {
         match self {
-            Game::Grid(g) => grid::grid_result(g).map(|r| to_json(&r)),
+            Game::Grid(g) => grid::grid_result_with(g, certified_in_advance).map(|r| to_json(&r)),
             Game::Line(g) => g.result().map(|r| to_json(&r)),
             Game::Rays(g) => g.result().map(|r| to_json(&r)),
+        }
+    }
+
+    /// The final polygon of a grid game whose polygon is fixed before the first move (a fixed
+    /// map), to be certified while the game is played ([`Game::result_with`]).
+    pub fn final_polygon_in_advance(&self) -> Option<grid::Polygon> {
+        match self {
+            Game::Grid(g) => g.final_polygon_in_advance(),
+            Game::Line(_) | Game::Rays(_) => None,
         }
     }
 

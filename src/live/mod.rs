@@ -7,6 +7,8 @@
 
 use crate::game::adversary::SetupError;
 use crate::game::engine::{Game, GameSpec, GameStatus};
+use crate::game::grid::Cell;
+use crate::game::offline::{self, Certificate};
 use crate::store::{Ending, FaultSwitch, GameRecord, MoveRecord, Store, StoreError};
 use axum::body::Bytes;
 use rand::RngCore;
@@ -15,7 +17,7 @@ use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
 use std::net::IpAddr;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 use subtle::ConstantTimeEq;
 
 /// A reply to a move request as the server sends it: the `200` body already serialised
@@ -95,7 +97,17 @@ pub struct LiveGame {
     /// The creating client's claim on one of its running games, given back when this game
     /// leaves memory (it ended, or a store failure evicted it).
     _slot: Option<ClientSlot>,
+    /// The certificate of the final polygon, for a game whose polygon is fixed before the
+    /// first move, filled by a blocking task while the game is played.
+    certified_in_advance: Option<InAdvance>,
 }
+
+/// A certificate being computed in advance: empty until its blocking task has finished.
+type InAdvance = Arc<OnceLock<Certificate>>;
+
+/// How many fixed maps' certificates [`LiveGames`] keeps (all are dropped when it is full,
+/// so a server whose games use ever new maps stays bounded; a dropped map is certified again).
+const CERTIFIED_MAPS_KEPT: usize = 256;
 
 /// Running games per client address, shared by the registry and its [`ClientSlot`]s.
 type ClientCounts = Arc<Mutex<HashMap<IpAddr, usize>>>;
@@ -148,6 +160,9 @@ pub struct LiveGames {
     games_per_client: usize,
     /// Makes writes fail on demand, in tests.
     faults: Option<FaultSwitch>,
+    /// Certificates of fixed maps' final polygons by adversary and parameters, shared by
+    /// every game on the same map (see [`LiveGames::certify_in_advance`]).
+    certified_maps: Mutex<HashMap<String, InAdvance>>,
 }
 
 /// A new game as the creation reply shows it.
@@ -180,7 +195,44 @@ impl LiveGames {
             client_games: ClientCounts::default(),
             games_per_client: 0,
             faults: None,
+            certified_maps: Mutex::new(HashMap::new()),
         }
+    }
+
+    /// Starts certifying the final polygon of `game` on a blocking thread if it is fixed before
+    /// the first move (a fixed map), so that the last move's reply does not wait for a tour
+    /// search: on `maze-128-128-2` that search takes tens of milliseconds. Games on the same map
+    /// share one certificate. `None` for games whose polygon the adversary builds as it goes.
+    fn certify_in_advance(&self, spec: &GameSpec, game: &Game) -> Option<InAdvance> {
+        let key = format!("{} {}", spec.adversary, spec.params);
+        let lock = || {
+            self.certified_maps
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+        };
+        if let Some(known) = lock().get(&key) {
+            return Some(known.clone());
+        }
+        let polygon = game.final_polygon_in_advance()?;
+        let mut maps = lock();
+        if let Some(known) = maps.get(&key) {
+            return Some(known.clone());
+        }
+        if maps.len() >= CERTIFIED_MAPS_KEPT {
+            maps.clear();
+        }
+        let certificate = InAdvance::default();
+        maps.insert(key, certificate.clone());
+        drop(maps);
+        let filled = certificate.clone();
+        tokio::task::spawn_blocking(move || {
+            // A failure leaves it empty: the game is then certified when it ends, which
+            // reports the failure where it always was.
+            if let Ok(c) = offline::certify(&polygon, Cell::ORIGIN) {
+                let _ = filled.set(c);
+            }
+        });
+        Some(certificate)
     }
 
     /// The registry allowing each client address at most `limit` running games (0: any).
@@ -286,6 +338,9 @@ impl LiveGames {
             observation,
             status,
         };
+        let certified_in_advance = (status == GameStatus::Running)
+            .then(|| self.certify_in_advance(&spec, &game))
+            .flatten();
         let live = LiveGame {
             id: id.clone(),
             spec,
@@ -296,6 +351,7 @@ impl LiveGames {
             last: None,
             // A game that ended at once holds no place.
             _slot: slot.filter(|_| status == GameStatus::Running),
+            certified_in_advance,
         };
         if status != GameStatus::Running {
             return Ok(created);
@@ -324,12 +380,13 @@ impl LiveGames {
         let Some((record, moves)) = self.store.load_game(id).await? else {
             return Ok(None);
         };
-        let live = replay(record, &moves)?;
+        let mut live = replay(record, &moves)?;
         if live.game.status() != GameStatus::Running {
             // Ended games are not kept in memory: the registry holds only what is being
             // played, so a long-running server does not grow with every game it has seen.
             return Ok(Some(Arc::new(tokio::sync::Mutex::new(live))));
         }
+        live.certified_in_advance = self.certify_in_advance(&live.spec, &live.game);
         let mut map = self.lock_map();
         // Another request may have loaded it meanwhile: keep the first, it may have moved on.
         let entry = map
@@ -566,7 +623,10 @@ fn apply_one(
     }
     let status = live.game.status();
     let result = (status != GameStatus::Running)
-        .then(|| live.game.result())
+        .then(|| {
+            let in_advance = live.certified_in_advance.as_ref().and_then(|c| c.get());
+            live.game.result_with(in_advance)
+        })
         .flatten();
     let ending = result.as_ref().map(|r| Ending {
         status,
@@ -680,6 +740,7 @@ pub fn replay(record: GameRecord, moves: &[MoveRecord]) -> Result<LiveGame, Stor
         token_hash: record.token_hash,
         last: None,
         _slot: None,
+        certified_in_advance: None,
     };
     for (i, m) in moves.iter().enumerate() {
         if m.seq != i as u64 {
@@ -759,6 +820,82 @@ mod tests {
         assert!(live.get(&a.id).await.unwrap().is_some());
         assert_eq!(live.in_memory(), 1);
         assert!(live.result(&b.id).await.unwrap().unwrap().is_none());
+    }
+
+    #[tokio::test]
+    async fn games_on_one_map_share_a_certificate_made_while_they_are_played() {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
+        let live = Arc::new(LiveGames::new(Store::open(&url).await.unwrap()));
+        let params = json!({"map": "maze-32-32-2"});
+        let mut games = Vec::new();
+        for _ in 0..2 {
+            let created = live
+                .create("grid/map@1".into(), params.clone(), Some(1), None, None)
+                .await
+                .unwrap();
+            let handle = live.get(&created.id).await.unwrap().unwrap();
+            let certificate = handle.lock().await.certified_in_advance.clone().unwrap();
+            games.push((created, certificate));
+        }
+        assert!(
+            Arc::ptr_eq(&games[0].1, &games[1].1),
+            "the second game on the map reuses the first one's certificate"
+        );
+        let corridor = live
+            .create(
+                "grid/corridor-2@1".into(),
+                json!({"q": 3}),
+                Some(1),
+                None,
+                None,
+            )
+            .await
+            .unwrap();
+        let handle = live.get(&corridor.id).await.unwrap().unwrap();
+        assert!(handle.lock().await.certified_in_advance.is_none());
+
+        let certificate = &games[0].1;
+        for _ in 0..500 {
+            if certificate.get().is_some() {
+                break;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+        }
+        let certificate = certificate.get().expect("certified within 5 s");
+        // DFS plays the first game to the end in one request; its result carries the
+        // certificate made in advance, which is the one certifying at the end gives.
+        let spec = GameSpec {
+            adversary: "grid/map@1".into(),
+            params: params.clone(),
+            seed: 1,
+            max_steps: None,
+        };
+        let (mut offline_game, filled) = Game::create(&spec).unwrap();
+        let mut dfs = crate::client::strategy_for("dfs", "grid/map@1", Some(1)).unwrap();
+        dfs.start(&json!({"params": filled})).unwrap();
+        let mut walk = String::new();
+        let mut observation = offline_game.take_observation();
+        while offline_game.status() == GameStatus::Running {
+            let moves = dfs.moves(&observation).unwrap();
+            walk.push_str(moves.as_str().unwrap());
+            offline_game.apply(&offline_game.parse_moves(&moves).unwrap());
+            observation = offline_game.take_observation();
+        }
+        let (created, _) = &games[0];
+        let reply = live
+            .apply_moves(&created.id, Some(&created.token), 0, json!(walk))
+            .await
+            .unwrap();
+        let MoveReply::Ok(body) = reply else {
+            panic!("the walk was refused: {reply:?}")
+        };
+        assert_eq!(body["status"], "finished");
+        assert_eq!(body["result"], offline_game.result().unwrap());
+        assert_eq!(
+            body["result"]["opt"]["length"].as_u64(),
+            Some(certificate.length)
+        );
     }
 
     #[test]

@@ -5,6 +5,7 @@
 //! the rest, so the final polygon is the start's connected component.
 
 use crate::game::Bound;
+use crate::game::grid::Polygon;
 use crate::game::grid::{Cell, Decision, Dir, GridAdversary, RobotState};
 
 /// The bundled maps, by name (the file name without `.map`).
@@ -333,6 +334,32 @@ impl MapAdversary {
     /// The map's width and height in cells.
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)
+    }
+
+    /// The free cells reachable from the start, in game coordinates: the final polygon of
+    /// every finished game on this map, known before the first move.
+    pub fn reachable_polygon(&self) -> Polygon {
+        let start = (self.start_row * self.stride + self.start_col) as usize;
+        let mut seen = vec![false; self.padded.len()];
+        seen[start] = true;
+        let mut queue = vec![start];
+        let mut cells = Vec::new();
+        while let Some(i) = queue.pop() {
+            let (row, col) = ((i as i64) / self.stride, (i as i64) % self.stride);
+            cells.push(Cell::new(
+                (col - self.start_col) as i32,
+                (self.start_row - row) as i32,
+            ));
+            // The blocked border keeps every neighbour of a free cell inside `padded`.
+            let stride = self.stride as usize;
+            for j in [i - stride, i + stride, i - 1, i + 1] {
+                if self.padded[j] & FREE != 0 && !seen[j] {
+                    seen[j] = true;
+                    queue.push(j);
+                }
+            }
+        }
+        Polygon::new(cells)
     }
 
     /// The game cells of the map's north-west and south-east corners, border included: every

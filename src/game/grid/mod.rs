@@ -17,7 +17,7 @@ pub mod sinuosity;
 pub use cell::{Cell, Dir, moves_to_string, parse_moves};
 pub use generate::{default_start, random_simple_polygon};
 pub use polygon::{CellMap, CellSet, Drawing, Polygon};
-pub use result::{GridResult, OptCertificate, PolygonSummary, grid_result};
+pub use result::{GridResult, OptCertificate, PolygonSummary, grid_result, grid_result_with};
 pub use sinuosity::{Sinuosity, sinuosity, sinuosity_cw};
 
 use crate::game::adversary::corridor::Corridor;
@@ -823,6 +823,16 @@ impl GridGame {
     /// The bound the adversary forces at its parameters.
     pub fn bound(&self) -> crate::game::Bound {
         self.adversary.as_dyn().bound()
+    }
+
+    /// The final polygon of the game if it is fixed before the first move (a fixed map: its
+    /// free cells reachable from the start), so that it can be certified while the game is
+    /// played; `None` for an adversary that builds the polygon as the robot moves.
+    pub fn final_polygon_in_advance(&self) -> Option<Polygon> {
+        match &self.adversary {
+            Adversary::Map(map) => Some(map.reachable_polygon()),
+            _ => None,
+        }
     }
 
     /// The free cells revealed so far; once the game has finished this is the final polygon

@@ -58,15 +58,38 @@ pub struct PolygonSummary {
 /// Scores an ended game: certifies OPT for the final polygon and computes the ratios.
 /// Returns `None` while the game is running.
 pub fn grid_result(game: &GridGame) -> Option<GridResult> {
+    grid_result_with(game, None)
+}
+
+/// [`grid_result`] with the certificate of [`GridGame::final_polygon_in_advance`] computed
+/// beforehand (`offline::certify` of that polygon from the start), so that scoring a finished
+/// map game does not search for a tour. It is used only for a finished game, whose final
+/// polygon is that one; a truncated game, or `None`, is certified here.
+pub fn grid_result_with(
+    game: &GridGame,
+    certified_in_advance: Option<&offline::Certificate>,
+) -> Option<GridResult> {
     if game.status() == GridStatus::Running {
         return None;
     }
     let polygon = game.polygon();
     let state = game.state();
+    let in_advance = certified_in_advance.filter(|_| game.status() == GridStatus::Finished);
+    debug_assert!(
+        in_advance.is_none() || game.final_polygon_in_advance().as_ref() == Some(&polygon),
+        "a certificate in advance for a game whose final polygon is another"
+    );
     // The revealed free cells are connected through the visited ones and contain the start, so
     // certification cannot fail; if it ever did, that is a bug to surface, not a score to show.
-    let cert = offline::certify(&polygon, Cell::ORIGIN)
-        .unwrap_or_else(|e| panic!("certifying the final polygon failed: {e}"));
+    let certified_here;
+    let cert = match in_advance {
+        Some(cert) => cert,
+        None => {
+            certified_here = offline::certify(&polygon, Cell::ORIGIN)
+                .unwrap_or_else(|e| panic!("certifying the final polygon failed: {e}"));
+            &certified_here
+        }
+    };
     // A one-cell polygon has OPT 0 and is explored by standing still: ratio 1, not 0/0.
     let ratio = (game.status() == GridStatus::Finished).then(|| match cert.length {
         0 => Ratio::of_counts(1, 1),
