@@ -409,25 +409,23 @@ fn commit_group(conn: &rusqlite::Connection, s: &mut Statements<'_>, group: &mut
 /// itself); several moves, or a move that ends its game, in a savepoint, so that all of them
 /// are undone if one fails.
 fn write_one(s: &mut Statements<'_>, a: &Append) -> rusqlite::Result<()> {
-    if let [row] = &a.rows[..]
-        && row.ending.is_none()
-    {
+    let insert = |s: &mut Statements<'_>, row: &MoveRow| {
         s.insert.execute(rusqlite::params![
             a.game_id,
             row.seq,
             row.moves,
             row.applied
-        ])?;
+        ])
+    };
+    if let [row] = &a.rows[..]
+        && row.ending.is_none()
+    {
+        insert(s, row)?;
         return Ok(());
     }
     s.savepoint.execute([])?;
     let written = a.rows.iter().try_for_each(|row| {
-        s.insert.execute(rusqlite::params![
-            a.game_id,
-            row.seq,
-            row.moves,
-            row.applied
-        ])?;
+        insert(s, row)?;
         if let Some((status, result)) = &row.ending {
             s.end_game
                 .execute(rusqlite::params![status, result, a.game_id])?;

@@ -173,6 +173,18 @@ impl Memo {
     ) {
         let commit_from = clamp16(commit_from).max(0);
         let refutation = refutation.map_or(0, |c| c as u8 + 1);
+        // The entry as it is stored when (F, V, p) is new or replaces another.
+        let fresh = [
+            free,
+            visited,
+            pack(
+                at,
+                refutation,
+                clamp16(known.lo),
+                clamp16(known.hi),
+                commit_from,
+            ),
+        ];
         let (shard, home) = self.home(free, visited, at);
         let mut slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
         let n = self.slots_per_shard;
@@ -182,17 +194,7 @@ impl Memo {
             let i = (home + probe) % n;
             let s = &mut slots[i];
             if slot_at(s) == 0 {
-                *s = [
-                    free,
-                    visited,
-                    pack(
-                        at,
-                        refutation,
-                        clamp16(known.lo),
-                        clamp16(known.hi),
-                        commit_from,
-                    ),
-                ];
+                *s = fresh;
                 return;
             }
             if s[0] == free && s[1] == visited && slot_at(s) == at + 1 {
@@ -213,17 +215,7 @@ impl Memo {
                 victim = i;
             }
         }
-        slots[victim] = [
-            free,
-            visited,
-            pack(
-                at,
-                refutation,
-                clamp16(known.lo),
-                clamp16(known.hi),
-                commit_from,
-            ),
-        ];
+        slots[victim] = fresh;
     }
 }
 
