@@ -783,11 +783,18 @@ pub enum CreateError {
 mod tests {
     use super::*;
 
-    #[tokio::test]
-    async fn only_running_games_stay_in_memory() {
+    /// A store on a fresh temporary SQLite file (the directory lives as long as the guard).
+    async fn temporary_store() -> (tempfile::TempDir, Store) {
         let dir = tempfile::tempdir().unwrap();
         let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
-        let live = Arc::new(LiveGames::new(Store::open(&url).await.unwrap()));
+        let store = Store::open(&url).await.unwrap();
+        (dir, store)
+    }
+
+    #[tokio::test]
+    async fn only_running_games_stay_in_memory() {
+        let (_dir, store) = temporary_store().await;
+        let live = Arc::new(LiveGames::new(store));
         let a = live
             .create(
                 "grid/map@1".into(),
@@ -824,9 +831,8 @@ mod tests {
 
     #[tokio::test]
     async fn games_on_one_map_share_a_certificate_made_while_they_are_played() {
-        let dir = tempfile::tempdir().unwrap();
-        let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
-        let live = Arc::new(LiveGames::new(Store::open(&url).await.unwrap()));
+        let (_dir, store) = temporary_store().await;
+        let live = Arc::new(LiveGames::new(store));
         let params = json!({"map": "maze-32-32-2"});
         let mut games = Vec::new();
         for _ in 0..2 {
@@ -944,9 +950,7 @@ mod tests {
 
     #[tokio::test]
     async fn a_batch_is_answered_in_order_and_stored_all_or_nothing() {
-        let dir = tempfile::tempdir().unwrap();
-        let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
-        let store = Store::open(&url).await.unwrap();
+        let (_dir, store) = temporary_store().await;
         let faults = FaultSwitch::new();
         let live = Arc::new(LiveGames::new(store.clone()).with_faults(Some(faults.clone())));
         let g = live
@@ -1016,9 +1020,7 @@ mod tests {
 
     #[tokio::test]
     async fn a_request_dropped_while_its_move_is_stored_still_completes() {
-        let dir = tempfile::tempdir().unwrap();
-        let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
-        let store = Store::open(&url).await.unwrap();
+        let (_dir, store) = temporary_store().await;
         let live = Arc::new(LiveGames::new(store.clone()));
         let g = live
             .create(
