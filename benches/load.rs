@@ -2,7 +2,9 @@
 //! real server, beside a trivial handler on the same server (the stack's ceiling), with the
 //! store durable (every acknowledged move fsynced, group commit) and with durability off.
 //!
-//! Run: `cargo bench --bench load` (`-- --seconds S --connections C` to change the run).
+//! Run: `cargo bench --bench load` (`-- --seconds S --connections C` to change the run;
+//! `--only TEXT` keeps the rows whose name holds TEXT, beside the ceiling, and `--durable` or
+//! `--no-sync` one of the two tables: for profiling one path alone).
 //! Prints this machine's fsync latency, then one table per durability setting. Figures and
 //! their reading are in BENCHMARKS.md.
 
@@ -43,12 +45,18 @@ const WINDOW: usize = 16;
 struct Options {
     seconds: f64,
     connections: usize,
+    /// Only the rows whose name contains this (case-insensitive), and the ceiling; all if None.
+    only: Option<String>,
+    /// Only the durable table (`--durable`) or only the one without durability (`--no-sync`).
+    sync: Option<&'static str>,
 }
 
 fn options() -> Options {
     let mut o = Options {
         seconds: 3.0,
         connections: 32,
+        only: None,
+        sync: None,
     };
     let args: Vec<String> = std::env::args().collect();
     let mut i = 1;
@@ -62,6 +70,12 @@ fn options() -> Options {
                 o.connections = args[i + 1].parse().expect("--connections takes a count");
                 i += 1;
             }
+            "--only" => {
+                o.only = Some(args[i + 1].to_lowercase());
+                i += 1;
+            }
+            "--durable" => o.sync = Some("full"),
+            "--no-sync" => o.sync = Some("off"),
             // `cargo bench` passes `--bench`; other flags are criterion's and ignored here.
             _ => {}
         }
@@ -401,6 +415,9 @@ fn main() {
         ("durable (synchronous=full)", "full"),
         ("durability off (synchronous=off)", "off"),
     ] {
+        if o.sync.is_some_and(|wanted| wanted != sync) {
+            continue;
+        }
         let url = format!(
             "sqlite://{}?mode=rwc&synchronous={sync}",
             dir.path().join(format!("load-{sync}.db")).display()
@@ -415,6 +432,11 @@ fn main() {
                 games
             })
         };
+        let wanted = |name: &str| {
+            o.only
+                .as_ref()
+                .is_none_or(|only| name.to_lowercase().contains(only))
+        };
         println!();
         println!(
             "{label}; {} connections, {} s per row",
@@ -428,25 +450,29 @@ fn main() {
         let games = games_for(o.connections);
         let ceiling = measured(&client, http_run(addr, &games, &walk, o.seconds, true));
         row("HTTP trivial handler (ceiling)", &ceiling, None);
-        let moves = measured(&client, http_run(addr, &games, &walk, o.seconds, false));
-        row("HTTP single move", &moves, Some(&ceiling));
-        let games = games_for(o.connections);
-        let single = measured(&client, ws_run(addr, &games, &walk, o.seconds, 1, 1));
-        row("WebSocket single-move frames", &single, None);
-        let games = games_for(o.connections);
-        let pipelined = measured(&client, ws_run(addr, &games, &walk, o.seconds, 1, WINDOW));
-        row(
-            &format!("WebSocket single-move frames, {WINDOW} in flight per socket"),
-            &pipelined,
-            None,
-        );
-        let games = games_for(o.connections);
-        let batched = measured(&client, ws_run(addr, &games, &walk, o.seconds, BATCH, 1));
-        row(
-            &format!("WebSocket frames of {BATCH} moves"),
-            &batched,
-            None,
-        );
+        let name = "HTTP single move";
+        if wanted(name) {
+            let moves = measured(&client, http_run(addr, &games, &walk, o.seconds, false));
+            row(name, &moves, Some(&ceiling));
+        }
+        let name = "WebSocket single-move frames";
+        if wanted(name) {
+            let games = games_for(o.connections);
+            let single = measured(&client, ws_run(addr, &games, &walk, o.seconds, 1, 1));
+            row(name, &single, None);
+        }
+        let name = format!("WebSocket single-move frames, {WINDOW} in flight per socket");
+        if wanted(&name) {
+            let games = games_for(o.connections);
+            let pipelined = measured(&client, ws_run(addr, &games, &walk, o.seconds, 1, WINDOW));
+            row(&name, &pipelined, None);
+        }
+        let name = format!("WebSocket frames of {BATCH} moves");
+        if wanted(&name) {
+            let games = games_for(o.connections);
+            let batched = measured(&client, ws_run(addr, &games, &walk, o.seconds, BATCH, 1));
+            row(&name, &batched, None);
+        }
         shutdown.cancel();
         server.block_on(async { live.store().close().await });
     }

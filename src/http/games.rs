@@ -133,6 +133,22 @@ pub(super) fn bearer(headers: &HeaderMap) -> Option<&str> {
         .map(str::trim)
 }
 
+/// The request's bearer token, if it has one: read from the `Authorization` header alone,
+/// without the copy of every header that the `HeaderMap` extractor makes (this is on the path
+/// of every move).
+pub(super) struct Bearer(Option<String>);
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Bearer {
+    type Rejection = std::convert::Infallible;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        _state: &S,
+    ) -> Result<Self, Self::Rejection> {
+        Ok(Bearer(bearer(&parts.headers).map(str::to_string)))
+    }
+}
+
 /// Submit moves.
 #[utoipa::path(post, path = "/v1/games/{id}/moves", tag = "games", request_body = MoveRequest,
     params(("id" = String, Path, description = "The game id")),
@@ -148,12 +164,12 @@ pub(super) fn bearer(headers: &HeaderMap) -> Option<&str> {
 async fn post_moves(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    headers: HeaderMap,
+    Bearer(token): Bearer,
     AppJson(req): AppJson<MoveRequest>,
 ) -> Result<Response, ApiError> {
     let reply = state
         .live
-        .apply_moves_encoded(&id, bearer(&headers), req.seq, req.moves)
+        .apply_moves_encoded(&id, token.as_deref(), req.seq, req.moves)
         .await
         .map_err(move_error)?;
     match reply {

@@ -377,6 +377,16 @@ impl LiveGames {
         if let Some(g) = self.lock_map().get(id) {
             return Ok(Some(g.clone()));
         }
+        // Boxed: loading is the rare path, and its future (the store's query) is kilobytes
+        // that every move's task would otherwise carry and copy.
+        Box::pin(self.load(id)).await
+    }
+
+    /// [`LiveGames::get`] for a game not in memory: loads and replays it.
+    async fn load(
+        &self,
+        id: &str,
+    ) -> Result<Option<Arc<tokio::sync::Mutex<LiveGame>>>, StoreError> {
         let Some((record, moves)) = self.store.load_game(id).await? else {
             return Ok(None);
         };

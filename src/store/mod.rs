@@ -170,13 +170,18 @@ impl Store {
     ) -> Result<(), (usize, StoreError)> {
         match self {
             Store::Sqlite(s) => s.append_moves(game_id, batch).await.map_err(|e| (0, e)),
+            // Boxed: sqlx's query futures are kilobytes, and this future is part of every
+            // move's task; unboxed, SQLite's moves would copy PostgreSQL's future size around.
             Store::Postgres(s) => {
-                for (i, (mv, ending)) in batch.iter().enumerate() {
-                    s.append_move(game_id, mv, ending.as_ref())
-                        .await
-                        .map_err(|e| (i, e))?;
-                }
-                Ok(())
+                Box::pin(async move {
+                    for (i, (mv, ending)) in batch.iter().enumerate() {
+                        s.append_move(game_id, mv, ending.as_ref())
+                            .await
+                            .map_err(|e| (i, e))?;
+                    }
+                    Ok(())
+                })
+                .await
             }
         }
     }
@@ -187,8 +192,10 @@ impl Store {
         id: &str,
     ) -> Result<Option<(GameRecord, Vec<MoveRecord>)>, StoreError> {
         match self {
-            Store::Sqlite(s) => s.load_game(id).await,
-            Store::Postgres(s) => s.load_game(id).await,
+            // Boxed, for the reason given at `append_moves`: a game is loaded only when it is
+            // not in memory, but the future's size would weigh on every move.
+            Store::Sqlite(s) => Box::pin(s.load_game(id)).await,
+            Store::Postgres(s) => Box::pin(s.load_game(id)).await,
         }
     }
 

@@ -23,6 +23,12 @@ use tokio::sync::oneshot;
 /// the queue is drained in groups of at most this many).
 const MAX_GROUP: usize = 1024;
 
+/// WAL frames after which the writer's commit checkpoints (SQLite's default is 1000).
+const WAL_AUTOCHECKPOINT_FRAMES: u32 = 10_000;
+
+/// The size the WAL file is truncated to when it restarts after a checkpoint.
+const WAL_SIZE_LIMIT_BYTES: u64 = 64 << 20;
+
 /// How long a write waits for another connection's write lock before it fails.
 const BUSY_TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -288,6 +294,16 @@ fn open_writer(o: &WriterOptions) -> Result<rusqlite::Connection, StoreError> {
     if !o.read_only {
         // The pool set WAL already (it is a property of the file); said again in case.
         pragmas.push_str(" PRAGMA journal_mode = WAL;");
+        // A checkpoint runs inside the commit that crosses the threshold and costs about the
+        // same however many frames it folds in (the games' few distinct pages and one fsync of
+        // the database file), while every append of that group waits for it: at SQLite's
+        // default of 1000 frames it came every few dozen group commits and set the tail
+        // latency. Ten times rarer, the WAL stays bounded (40 MB of 4 KiB pages) and is cut
+        // back to `journal_size_limit` when it restarts.
+        pragmas.push_str(&format!(
+            " PRAGMA wal_autocheckpoint = {WAL_AUTOCHECKPOINT_FRAMES};\
+             PRAGMA journal_size_limit = {WAL_SIZE_LIMIT_BYTES};"
+        ));
     }
     conn.execute_batch(&pragmas).map_err(write_error)?;
     Ok(conn)
