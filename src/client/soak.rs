@@ -126,7 +126,7 @@ async fn soak(args: &SoakArgs) -> Result<bool, Box<dyn std::error::Error + Send 
         ))
         .arg("--header-read-timeout")
         .arg(args.header_read_timeout.to_string())
-        // All clients share one address: the per-address rates (tests/limits.rs checks them)
+        // All clients share one address: the per-address rates (tests/it/limits.rs checks them)
         // would measure themselves here instead of the server.
         .args([
             "--requests-per-second",

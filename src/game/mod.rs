@@ -2,7 +2,7 @@
 //!
 //! Nothing here does I/O or knows about the network, the clock or the store: a game is fully
 //! determined by its adversary, parameters, seed and moves, so it can be replayed exactly.
-//! (`tests/purity.rs` checks that this module imports no runtime, server or database crate.)
+//! (`tests/it/purity.rs` checks that this module imports no runtime, server or database crate.)
 
 pub mod adversary;
 pub mod engine;

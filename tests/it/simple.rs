@@ -292,7 +292,7 @@ fn smartdfs_meets_theorem_2_9_on_thousands_of_random_simple_polygons() {
 }
 
 /// The long sweep (45 000 polygons, about 15 s in release on a busy two-core machine):
-/// `cargo test --release --test simple -- --ignored`.
+/// `cargo test --release --test it simple:: -- --ignored`.
 #[test]
 #[ignore = "long: run with --ignored"]
 fn smartdfs_meets_theorem_2_9_on_the_long_sweep() {

@@ -2,9 +2,7 @@
 //! certified result, and the library follows the protocol (seq, idempotent retries, resume,
 //! problems). Skipped, with a message, where `python3` is not installed.
 
-mod common;
-
-use common::TestApp;
+use crate::common::TestApp;
 use serde_json::Value;
 use std::path::PathBuf;
 

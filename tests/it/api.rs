@@ -1,8 +1,6 @@
 //! The HTTP API against a real server: the protocol's rules, bad input, replay, restart.
 
-mod common;
-
-use common::{TestApp, assert_problem};
+use crate::common::{TestApp, assert_problem};
 use lowerbound::game::engine::{Game, GameSpec};
 use lowerbound::game::grid::{Cell, Polygon, parse_moves};
 use lowerbound::game::offline::verify_witness;
@@ -376,7 +374,7 @@ async fn a_restarted_server_serves_the_same_results_and_resumes_games() {
 
 #[tokio::test]
 async fn a_restarted_server_on_postgres_serves_the_same_results_and_resumes_games() {
-    common::pg::with_schema("a_restarted_server_on_postgres", restart_scenario).await;
+    crate::common::pg::with_schema("a_restarted_server_on_postgres", restart_scenario).await;
 }
 
 /// Plays a game to its end and another halfway, restarts the server on the same database, and

@@ -1,8 +1,6 @@
 //! `GET /v1/games/{id}/picture.svg` and `lowerbound render`.
 
-mod common;
-
-use common::{TestApp, assert_problem};
+use crate::common::{TestApp, assert_problem};
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::grid::{GridGame, moves_to_string};
 use lowerbound::strategy::{Dfs, play_grid};

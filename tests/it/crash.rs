@@ -2,8 +2,6 @@
 //! restarted on the same SQLite file. Every acknowledged move is there, every unfinished game
 //! goes on, and every result equals that of the same moves played without a crash.
 
-mod common;
-
 use lowerbound::client::strategy_for;
 use lowerbound::game::engine::{Game, GameSpec, GameStatus};
 use serde_json::{Value, json};
@@ -187,7 +185,7 @@ async fn a_killed_server_loses_no_acknowledged_move_and_finishes_every_game_alik
     for ((p, (id, token, _)), acked) in plans.iter().zip(&games).zip(&acked) {
         // Every acknowledged request is stored, exactly as sent; at most the one in flight
         // when the server died was stored without being acknowledged.
-        let stored: Vec<Value> = common::replay_lines(&http, &url, id)
+        let stored: Vec<Value> = crate::common::replay_lines(&http, &url, id)
             .await
             .into_iter()
             .skip(1)

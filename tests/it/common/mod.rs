@@ -1,5 +1,5 @@
-//! A real server on an ephemeral port with its own database, for the integration tests.
-#![allow(dead_code)]
+//! A real server on an ephemeral port with its own database, for the integration tests; and
+//! a way for a test to have the test process to itself.
 
 pub mod pg;
 
@@ -197,4 +197,41 @@ pub async fn replay_lines(http: &reqwest::Client, url: &str, id: &str) -> Vec<Va
     text.lines()
         .map(|l| serde_json::from_str(l).expect("every replay line is JSON"))
         .collect()
+}
+
+/// Names, in a child copy of the test binary, the one test it runs alone.
+const ALONE_VAR: &str = "LOWERBOUND_TEST_ALONE";
+
+/// Whether the caller, the test `test` of the module `module` (its `module_path!()`), should
+/// run its body here: `true` in a child copy of this binary that runs that test alone;
+/// elsewhere runs such a child, asserts that it ran the test and the test passed, and returns
+/// `false`.
+///
+/// For a test that changes something the whole process shares (the global tracing
+/// subscriber): in a process of its own it affects no other test, and no other test's work
+/// leaks into what it observes.
+pub fn alone(module: &str, test: &str) -> bool {
+    // `module_path!()` starts with this crate's name, which test names leave out.
+    let module = module.split_once("::").map_or("", |(_, path)| path);
+    let name = format!("{module}::{test}");
+    if std::env::var(ALONE_VAR).is_ok_and(|v| v == name) {
+        return true;
+    }
+    let binary = std::env::current_exe().expect("the test binary's path");
+    let out = std::process::Command::new(binary)
+        .args([name.as_str(), "--exact", "--test-threads=1"])
+        .env(ALONE_VAR, &name)
+        .output()
+        .expect("the test binary runs again");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "{name} failed in its own process:\n{stdout}\n{stderr}"
+    );
+    assert!(
+        stdout.contains("test result: ok. 1 passed"),
+        "the child process did not run {name}:\n{stdout}"
+    );
+    false
 }

@@ -2,9 +2,7 @@
 //! `Retry-After`, the game in memory stays as the store has it, and play goes on once the
 //! store recovers.
 
-mod common;
-
-use common::{TestApp, assert_problem};
+use crate::common::{TestApp, assert_problem};
 use futures_util::{SinkExt, StreamExt};
 use lowerbound::store::FaultSwitch;
 use reqwest::Method;

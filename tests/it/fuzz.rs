@@ -3,9 +3,7 @@
 //! dropped connection), and afterwards every game is consistent: replaying its stored log
 //! gives the state the server shows. `PROPTEST_CASES` raises the case counts.
 
-mod common;
-
-use common::TestApp;
+use crate::common::TestApp;
 use futures_util::{SinkExt, StreamExt};
 use lowerbound::game::engine::{Game, GameSpec};
 use proptest::prelude::*;

@@ -8,10 +8,8 @@
 //! `web-tournament.png`); `LOWERBOUND_PICTURES=docs/pictures` puts them where the README
 //! shows them.
 
-mod common;
-
+use crate::common::{TestApp, assert_problem};
 use base64::Engine;
-use common::{TestApp, assert_problem};
 use futures_util::{SinkExt, StreamExt};
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::grid::{GridGame, GridStatus, moves_to_string};

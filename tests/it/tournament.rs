@@ -3,14 +3,12 @@
 //! organiser cancels, the CLI prints what the API has, a restart in the middle changes
 //! nothing, and two instances on one PostgreSQL share a tournament.
 
-mod common;
-
+use crate::common::{TestApp, assert_problem};
 use axum::Json;
 use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::routing::post;
-use common::{TestApp, assert_problem};
 use lowerbound::client::smoke::check;
 use lowerbound::client::{JsonStrategy, ratio_text, strategy_for};
 use reqwest::Method;
@@ -831,7 +829,7 @@ async fn the_cli_runs_shows_and_cancels_as_the_api_says() {
 
 #[tokio::test]
 async fn two_instances_on_one_postgres_share_a_tournament() {
-    common::pg::with_schema("two_instances_on_one_postgres_share_a_tournament", |url| async move {
+    crate::common::pg::with_schema("two_instances_on_one_postgres_share_a_tournament", |url| async move {
         // Enough games (160) that the second instance joins (it looks every second) before the
         // first has played them all.
         let spec = json!({"name": "shared", "concurrency": 1, "seeds": (0..40).collect::<Vec<u64>>(),

@@ -1,9 +1,7 @@
 //! The WebSocket: the same rules as HTTP, error frames that keep the socket open, the frame
 //! limit, games played half over HTTP and half over the socket, Close frames on shutdown.
 
-mod common;
-
-use common::TestApp;
+use crate::common::TestApp;
 use futures_util::{SinkExt, StreamExt};
 use lowerbound_client::{Client, Outcome};
 use serde_json::{Value, json};

@@ -121,7 +121,8 @@ fn cellexplore_on_random_polygons_with_holes_stays_within_theorem_2_18() {
     assert!(with_holes >= 250, "{with_holes}");
 }
 
-/// The table of the report: `cargo test --test cellexplore table -- --ignored --nocapture`.
+/// The table of the report:
+/// `cargo test --test it cellexplore::table -- --ignored --nocapture`.
 #[test]
 #[ignore = "prints a table"]
 fn table() {

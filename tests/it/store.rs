@@ -2,8 +2,6 @@
 //! file) always, PostgreSQL (a fresh schema per test) when `LOWERBOUND_TEST_POSTGRES_URL` names
 //! a server.
 
-mod common;
-
 use lowerbound::game::engine::GameStatus;
 use lowerbound::store::tournaments::{Claimant, EntrantRecord, TournamentGame, TournamentRecord};
 use lowerbound::store::{Ending, GameRecord, MoveRecord, Store, StoreError};
@@ -26,7 +24,7 @@ macro_rules! for_every_backend {
             $(
                 #[tokio::test]
                 async fn $check() {
-                    super::common::pg::with_schema(
+                    crate::common::pg::with_schema(
                         concat!("postgres::", stringify!($check)),
                         super::$check,
                     )
@@ -692,7 +690,7 @@ async fn a_url_of_no_supported_database_is_refused() {
 /// Both URL spellings select PostgreSQL.
 #[tokio::test]
 async fn postgresql_urls_open_postgres_too() {
-    common::pg::with_schema(
+    crate::common::pg::with_schema(
         "postgresql_urls_open_postgres_too",
         |url: String| async move {
             let url = match url.strip_prefix("postgres://") {

@@ -2,9 +2,7 @@
 //! requests per second per address, messages per second per WebSocket, slow and idle clients.
 //! Every over-limit case gets its problem code (never a 5xx) and changes no game.
 
-mod common;
-
-use common::{TestApp, assert_problem};
+use crate::common::{TestApp, assert_problem};
 use futures_util::{SinkExt, StreamExt};
 use lowerbound::Limits;
 use reqwest::Method;

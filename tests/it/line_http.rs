@@ -1,8 +1,6 @@
 //! The line and rays games over HTTP: play, results with verified certificates, bad input.
 
-mod common;
-
-use common::{TestApp, assert_problem};
+use crate::common::{TestApp, assert_problem};
 use lowerbound::game::line::{
     LineCertificate, RaysCertificate, check_line_certificate, check_rays_certificate,
 };

@@ -1,10 +1,9 @@
 //! Tokens: a game moves only with its own token, and no token ever reaches the log, a
 //! snapshot, a replay, a result or a picture. The server's whole tracing output, at every
-//! level, is captured while games are played over HTTP and the WebSocket.
+//! level, is captured while games are played over HTTP and the WebSocket, in a child process
+//! that runs this test alone.
 
-mod common;
-
-use common::{TestApp, assert_problem};
+use crate::common::{TestApp, assert_problem};
 use futures_util::{SinkExt, StreamExt};
 use reqwest::Method;
 use serde_json::{Value, json};
@@ -27,6 +26,15 @@ impl std::io::Write for Captured {
 
 #[tokio::test]
 async fn tokens_move_only_their_game_and_are_never_logged_or_shown() {
+    // The capture is the process's global subscriber, the only one that sees the server's
+    // every thread; in a process shared with other tests it would also take in, and slow
+    // down, all of theirs.
+    if !crate::common::alone(
+        module_path!(),
+        "tokens_move_only_their_game_and_are_never_logged_or_shown",
+    ) {
+        return;
+    }
     let log = Captured::default();
     let writer = log.clone();
     tracing_subscriber::fmt()

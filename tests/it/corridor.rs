@@ -182,7 +182,8 @@ fn the_search_reproduces_the_verified_minima() {
 }
 
 /// The closed form is the exhaustive minimum as far as the spec checked it (q <= 14); slow in
-/// a debug build, so run it with `cargo test --release -- --ignored`.
+/// a debug build, so run it with
+/// `cargo test --release --test it corridor:: -- --ignored`.
 #[test]
 #[ignore]
 fn the_search_meets_the_closed_form_up_to_14() {

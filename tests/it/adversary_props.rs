@@ -9,6 +9,7 @@ use lowerbound::game::engine::{Game, GameSpec, GameStatus};
 use lowerbound::game::grid::Cell as GridCell;
 use lowerbound::game::offline;
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 use serde_json::{Value, json};
 use std::collections::HashMap;
 
@@ -170,9 +171,17 @@ fn strategy_name() -> impl Strategy<Value = &'static str> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(
-        std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(24)
-    ))]
+    // Failing cases are saved in, and replayed from, `adversary_props.proptest-regressions`
+    // beside this file. (proptest's default would put them in a `proptest-regressions` folder
+    // beside the folder holding this binary's `main.rs`.)
+    #![proptest_config(ProptestConfig {
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
+            "proptest-regressions",
+        ))),
+        ..ProptestConfig::with_cases(
+            std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(24),
+        )
+    })]
 
     #[test]
     fn corridor_games_end_as_a_tree_or_with_one_hole(
