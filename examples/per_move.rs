@@ -8,14 +8,18 @@ use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::engine::{Game, GameSpec};
 use lowerbound::game::grid::{Dir, GridGame, GridStatus, moves_to_string};
 use lowerbound::live::write_observation;
-use lowerbound::strategy::{Dfs, play_grid};
+use lowerbound::strategy::{Dfs, GridStrategy, SmartDfs, play_grid};
 use serde_json::{Value, json};
 use std::hint::black_box;
 
 fn walk(id: &str, params: &Value) -> Vec<Dir> {
+    walk_of(id, params, &mut Dfs::new())
+}
+
+fn walk_of(id: &str, params: &Value, strategy: &mut dyn GridStrategy) -> Vec<Dir> {
     let setup = grid_setup(id, params).unwrap();
     let mut game = GridGame::new(setup.adversary, 100_000_000);
-    assert_eq!(play_grid(&mut game, &mut Dfs::new()), GridStatus::Finished);
+    assert_eq!(play_grid(&mut game, strategy), GridStatus::Finished);
     game.state().path.clone()
 }
 
@@ -31,6 +35,15 @@ fn measured_engine_maze(game: &mut GridGame, walk: &[Dir]) {
 /// The engine alone on the corridor adversary (q = 2000).
 #[inline(never)]
 fn measured_engine_corridor(game: &mut GridGame, walk: &[Dir]) {
+    for &d in walk {
+        game.step(d).unwrap();
+        game.clear_revealed();
+    }
+}
+
+/// The engine alone on the simple-polygon blocks (4096 blocks), SmartDFS's walk replayed.
+#[inline(never)]
+fn measured_engine_simple(game: &mut GridGame, walk: &[Dir]) {
     for &d in walk {
         game.step(d).unwrap();
         game.clear_revealed();
@@ -77,6 +90,16 @@ fn main() {
         measured_engine_corridor(&mut game, black_box(&corridor_walk));
         assert_eq!(game.status(), GridStatus::Finished);
         println!("engine_corridor {}", corridor_walk.len());
+    }
+
+    if wanted("engine_simple") {
+        let blocks = json!({"blocks": 4096});
+        let simple_walk = walk_of("grid/simple-7-6@1", &blocks, &mut SmartDfs::new());
+        let setup = grid_setup("grid/simple-7-6@1", &blocks).unwrap();
+        let mut game = GridGame::new(setup.adversary, u64::MAX);
+        measured_engine_simple(&mut game, black_box(&simple_walk));
+        assert_eq!(game.status(), GridStatus::Finished);
+        println!("engine_simple {}", simple_walk.len());
     }
 
     if wanted("request_path") {

@@ -8,15 +8,17 @@
 //! block waits at the committed block's exit. A first move south in a block mirrors the block
 //! across the diagonal through its start.
 //!
-//! Every call is O(1) amortised: the committed free cells live in one hash set (each block
-//! inserts its few cells once), and the open block is tracked by its start, orientation and
-//! the furthest path cell reached, so nothing is ever rescanned.
+//! Every call is O(1) amortised: the committed free cells live in one chunked bit set (each
+//! block inserts its few cells once, and the robot looks where the last blocks were
+//! inserted), and the open block is tracked by its start, orientation and the furthest path
+//! cell reached, so nothing is ever rescanned. The engine calls this adversary directly, not
+//! through the trait object.
 
 pub mod decisions;
 pub mod table;
 pub mod tree;
 
-use crate::game::grid::{Cell, CellSet, Decision, GridAdversary, RobotState};
+use crate::game::grid::{Cell, CellBits, Decision, GridAdversary, RobotState};
 use crate::game::{Bound, Claim};
 use tree::{BlockTree, Case, Local, to_global, to_local, tree_9_8};
 
@@ -75,7 +77,7 @@ pub struct Simple {
     tree: &'static BlockTree,
     blocks: u64,
     /// Every free cell of the committed blocks.
-    committed: CellSet,
+    committed: CellBits,
     /// The next block to decide; `None` once all `blocks` are committed.
     open: Option<Open>,
     /// The robot's previous cell, to count moves inside the open block.
@@ -100,7 +102,7 @@ impl Simple {
         Simple {
             tree,
             blocks,
-            committed: CellSet::default(),
+            committed: CellBits::default(),
             open: Some(Open {
                 index: 0,
                 start: Cell::ORIGIN,
@@ -123,6 +125,43 @@ impl Simple {
     fn in_open(open: &Open, cell: Cell) -> Option<Local> {
         let raw = to_local(open.start, false, cell);
         (raw.0 >= 0 && raw.1 >= 0).then_some(raw)
+    }
+
+    /// Whether `cell`, a neighbour of the robot not revealed before, is free: what
+    /// [`GridAdversary::is_free`] answers, which depends on nothing the robot has seen since
+    /// the last [`after_step`](GridAdversary::after_step).
+    #[inline]
+    pub fn free(&self, cell: Cell) -> bool {
+        let free = match self.open_local(cell) {
+            // Of the committed cells only the open block's start lies in its quadrant (the
+            // exit rule), and the reveal polygon holds the start: the committed cells need
+            // not be looked at. Most questions are about the open block.
+            Some(local) => self.tree.reveal_shape().contains(local),
+            None => self.committed.contains(cell),
+        };
+        debug_assert_eq!(
+            free,
+            self.committed.contains(cell)
+                || self
+                    .open_local(cell)
+                    .is_some_and(|l| self.tree.reveal_shape().contains(l)),
+            "{cell}: the open block's quadrant holds a committed cell other than its start"
+        );
+        free
+    }
+
+    /// The local cell of `cell` in the open block's frame if it lies in the block's quadrant.
+    /// Before the first move in the block only its start, (0, 1) and (1, 0) can be asked,
+    /// and the reveal polygon holds all three in either orientation, so the unmirrored frame
+    /// serves until the orientation is known.
+    #[inline]
+    fn open_local(&self, cell: Cell) -> Option<Local> {
+        let open = self.open.as_ref()?;
+        let raw = Simple::in_open(open, cell)?;
+        Some(match open.mirrored {
+            Some(m) => to_local(open.start, m, cell),
+            None => raw,
+        })
     }
 
     fn commit(&mut self, case: &Case, step: u64, decisions: &mut Vec<Decision>) {
@@ -200,25 +239,107 @@ impl GridAdversary for Simple {
     }
 
     fn is_free(&mut self, cell: Cell, _state: &RobotState) -> bool {
-        if self.committed.contains(&cell) {
-            return true;
-        }
-        let Some(open) = self.open.as_ref() else {
-            return false;
-        };
-        let Some(raw) = Simple::in_open(open, cell) else {
-            return false;
-        };
-        // Before the first move in the block only its start, (0, 1) and (1, 0) can be asked,
-        // and the reveal polygon holds all three in either orientation.
-        let local = match open.mirrored {
-            Some(m) => to_local(open.start, m, cell),
-            None => raw,
-        };
-        self.tree.reveal_shape().contains(local)
+        self.free(cell)
     }
 
     fn bound(&self) -> Bound {
         simple_bound()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::game::grid::{Dir, GridGame, GridStatus};
+    use crate::strategy::{Dfs, GridStrategy, SmartDfs};
+
+    /// The adversary behind the trait object only, so that the engine takes its general path
+    /// (one `is_free` per neighbour, each reveal recorded before the next is asked).
+    #[derive(Debug)]
+    struct Opaque(Simple);
+
+    impl GridAdversary for Opaque {
+        fn after_step(&mut self, state: &RobotState, decisions: &mut Vec<Decision>) {
+            self.0.after_step(state, decisions);
+        }
+
+        fn is_free(&mut self, cell: Cell, state: &RobotState) -> bool {
+            self.0.is_free(cell, state)
+        }
+
+        fn bound(&self) -> Bound {
+            self.0.bound()
+        }
+    }
+
+    /// Plays the same moves on the engine's direct path and on its general path and asserts
+    /// that every move, reveal and decision is the same; `choose` picks each move from the
+    /// direct game's state. Returns the number of moves, the status and the decisions.
+    fn same_on_both_paths(
+        blocks: u64,
+        mut choose: impl FnMut(&GridGame) -> Option<Dir>,
+    ) -> (u64, GridStatus, Vec<Decision>) {
+        let mut direct = GridGame::new(Box::new(Simple::new(blocks)), 100_000);
+        let mut general = GridGame::new(Box::new(Opaque(Simple::new(blocks))), 100_000);
+        assert_eq!(direct.take_revealed(), general.take_revealed());
+        while direct.status() == GridStatus::Running {
+            let Some(dir) = choose(&direct) else {
+                break;
+            };
+            let step = direct.state().steps;
+            assert_eq!(direct.step(dir), general.step(dir), "move {step}");
+            assert_eq!(
+                direct.take_revealed(),
+                general.take_revealed(),
+                "move {step}"
+            );
+            assert_eq!(direct.decisions(), general.decisions(), "move {step}");
+        }
+        assert_eq!(direct.status(), general.status());
+        assert_eq!(direct.polygon(), general.polygon());
+        (
+            direct.state().steps,
+            direct.status(),
+            direct.decisions().to_vec(),
+        )
+    }
+
+    #[test]
+    fn the_engines_direct_path_plays_exactly_as_the_general_path() {
+        // SmartDFS meets the 9/8 of every block: 18 moves per block of 16 cells.
+        let mut smart = SmartDfs::new();
+        let played = same_on_both_paths(64, |g| {
+            smart.next_move(g.state().position, &g.state().known)
+        });
+        assert_eq!((played.0, played.1), (64 * 18, GridStatus::Finished));
+        assert_eq!(played.2.len(), 64);
+        // DFS: 30 moves per block.
+        let mut dfs = Dfs::new();
+        let played =
+            same_on_both_paths(64, |g| dfs.next_move(g.state().position, &g.state().known));
+        assert_eq!((played.0, played.1), (64 * 30, GridStatus::Finished));
+        // Random walks over free cells, with refused moves into blocked ones, deviate from the
+        // script in every way: every case of the tree, mirrored blocks, returns to old blocks.
+        let mut seen = Vec::new();
+        for seed in 1..=20u64 {
+            let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            let played = same_on_both_paths(8, |g| {
+                if g.state().steps >= 4_000 {
+                    return None;
+                }
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                Some(Dir::ALL[(x % 4) as usize])
+            });
+            assert!(played.0 > 0, "seed {seed}");
+            seen.extend(played.2);
+        }
+        for code in ["simple.iv", "simple.v", "simple.vii"] {
+            assert!(seen.iter().any(|d| d.code == code), "no {code}");
+        }
+        for side in [", mirrored,", ", not mirrored,"] {
+            assert!(seen.iter().any(|d| d.detail.contains(side)), "none{side}");
+        }
     }
 }

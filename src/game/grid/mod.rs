@@ -8,6 +8,7 @@
 //! The engine is deterministic: the same adversary, parameters and moves give the same game.
 
 mod cell;
+mod cell_bits;
 pub mod generate;
 pub mod generate_holes;
 mod polygon;
@@ -15,6 +16,7 @@ mod result;
 pub mod sinuosity;
 
 pub use cell::{Cell, Dir, moves_to_string, parse_moves};
+pub use cell_bits::CellBits;
 pub use generate::{default_start, random_simple_polygon};
 pub use polygon::{CellMap, CellSet, Drawing, Polygon};
 pub use result::{GridResult, OptCertificate, PolygonSummary, grid_result, grid_result_with};
@@ -22,6 +24,7 @@ pub use sinuosity::{Sinuosity, sinuosity, sinuosity_cw};
 
 use crate::game::adversary::corridor::Corridor;
 use crate::game::adversary::map::MapAdversary;
+use crate::game::adversary::simple::Simple;
 use serde::{Deserialize, Serialize};
 use std::any::Any;
 use std::fmt;
@@ -570,13 +573,14 @@ impl IllegalMove {
     }
 }
 
-/// A game's adversary. The fixed map and the corridor, the adversaries of the long games,
-/// are called directly so that their per-move work inlines into the move; any other through
-/// the [`GridAdversary`] trait object.
+/// A game's adversary. The fixed map, the corridor and the simple-polygon blocks, the
+/// adversaries of the long games, are called directly so that their per-move work inlines
+/// into the move; any other through the [`GridAdversary`] trait object.
 #[derive(Debug)]
 enum Adversary {
     Map(MapAdversary),
     Corridor(Corridor),
+    Simple(Simple),
     Other(Box<dyn GridAdversary>),
 }
 
@@ -589,6 +593,9 @@ impl Adversary {
         } else if any.is::<Corridor>() {
             let any: Box<dyn Any> = adversary;
             Adversary::Corridor(*any.downcast().expect("checked to be a corridor"))
+        } else if any.is::<Simple>() {
+            let any: Box<dyn Any> = adversary;
+            Adversary::Simple(*any.downcast().expect("checked to be the simple blocks"))
         } else {
             Adversary::Other(adversary)
         }
@@ -598,6 +605,7 @@ impl Adversary {
         match self {
             Adversary::Map(m) => m,
             Adversary::Corridor(c) => c,
+            Adversary::Simple(s) => s,
             Adversary::Other(a) => &mut **a,
         }
     }
@@ -606,6 +614,7 @@ impl Adversary {
         match self {
             Adversary::Map(m) => m,
             Adversary::Corridor(c) => c,
+            Adversary::Simple(s) => s,
             Adversary::Other(a) => &**a,
         }
     }
@@ -705,6 +714,7 @@ impl GridGame {
         match &mut self.adversary {
             Adversary::Map(_) => unreachable!("a map's move returned above"),
             Adversary::Corridor(c) => c.after_step(&self.state, &mut self.decisions),
+            Adversary::Simple(s) => s.after_step(&self.state, &mut self.decisions),
             Adversary::Other(a) => a.after_step(&self.state, &mut self.decisions),
         }
         // Mostly zero: a walk back over known ground reveals nothing.
@@ -741,6 +751,16 @@ impl GridGame {
                 for (k, cell) in center.neighbours().into_iter().enumerate() {
                     if unrevealed & (1 << k) != 0 {
                         free |= u8::from(c.free(cell)) << k;
+                    }
+                }
+                free
+            }
+            Adversary::Simple(s) => {
+                // Its answers do not depend on the reveals of this call: all four at once.
+                let mut free = 0;
+                for (k, cell) in center.neighbours().into_iter().enumerate() {
+                    if unrevealed & (1 << k) != 0 {
+                        free |= u8::from(s.free(cell)) << k;
                     }
                 }
                 free

@@ -5,7 +5,6 @@
 //! A stronger tree is a new text plus a passing `lowerbound certify`, no engine code.
 
 use crate::game::grid::{Cell, Dir, Polygon};
-use rustc_hash::FxHashSet;
 use std::sync::OnceLock;
 
 /// A cell in a block's local frame: `(row, col)`, row to the south, col to the east, the
@@ -54,14 +53,31 @@ pub struct Shape {
     pub cells: Vec<Local>,
     /// The exit cell, where the next block starts.
     pub exit: Local,
-    set: FxHashSet<Local>,
+    /// The free cells as bits over the rows as drawn: bit `row * width + col` for the cell
+    /// drawn at `(row, col)`, which is local `(row - origin.0, col - origin.1)`. A block is a
+    /// few dozen cells and the adversary asks about one on most reveals: a bit test, not a
+    /// hash lookup.
+    bits: Vec<u64>,
+    /// The local cell drawn at `(0, 0)`.
+    origin: Local,
+    /// The length of the longest row.
+    width: u32,
 }
 
 impl Shape {
     /// Whether the local cell is free in this shape.
     #[inline]
-    pub fn contains(&self, cell: Local) -> bool {
-        self.set.contains(&cell)
+    pub fn contains(&self, (r, c): Local) -> bool {
+        // Outside the drawing a difference wraps to a huge value: one compare per axis.
+        let row = r.wrapping_sub(self.origin.0) as u32 as u64;
+        let col = c.wrapping_sub(self.origin.1) as u32;
+        if col >= self.width {
+            return false;
+        }
+        let bit = row * u64::from(self.width) + u64::from(col);
+        self.bits
+            .get((bit >> 6) as usize)
+            .is_some_and(|word| word >> (bit & 63) & 1 != 0)
     }
 
     /// The shape placed at `start` (mirrored or not) as a polygon in protocol coordinates.
@@ -315,13 +331,25 @@ impl Shape {
         let (sr, sc) = start.ok_or_else(|| format!("polygon {name} has no `S`"))?;
         let (xr, xc) = exit.ok_or_else(|| format!("polygon {name} has no `x`"))?;
         let cells: Vec<Local> = raw.iter().map(|&(r, c)| (r - sr, c - sc)).collect();
+        let width = rows
+            .iter()
+            .map(|row| row.chars().count())
+            .max()
+            .unwrap_or(0);
+        let mut bits = vec![0u64; (rows.len() * width).div_ceil(64)];
+        for &(r, c) in &raw {
+            let bit = r as usize * width + c as usize;
+            bits[bit >> 6] |= 1 << (bit & 63);
+        }
         Ok(Shape {
             name: name.into(),
             title: title.into(),
             rows,
-            set: cells.iter().copied().collect(),
             cells,
             exit: (xr - sr, xc - sc),
+            bits,
+            origin: (-sr, -sc),
+            width: u32::try_from(width).map_err(|_| format!("polygon {name} is too wide"))?,
         })
     }
 }
@@ -342,6 +370,35 @@ mod tests {
         assert_eq!(t.arrival().unwrap().code, "vii");
         for s in &t.shapes {
             assert!(s.is_valid_exit(s.exit), "{}", s.name);
+        }
+    }
+
+    #[test]
+    fn shapes_contain_exactly_their_cells() {
+        let drawn_off_corner = Shape::from_rows(
+            "A",
+            "the start below and right of the top-left corner",
+            vec!["##.x".into(), "#S..".into(), "...".into()],
+        )
+        .unwrap();
+        assert_eq!(drawn_off_corner.exit, (-1, 2));
+        let mut shapes: Vec<&Shape> = tree_9_8().shapes.iter().collect();
+        shapes.push(&drawn_off_corner);
+        for s in shapes {
+            for r in -4..10 {
+                for c in -4..10 {
+                    assert_eq!(
+                        s.contains((r, c)),
+                        s.cells.contains(&(r, c)),
+                        "{} at {:?}",
+                        s.name,
+                        (r, c)
+                    );
+                }
+            }
+            for far in [(i32::MIN, 0), (0, i32::MIN), (i32::MAX, 0), (0, i32::MAX)] {
+                assert!(!s.contains(far), "{} at {far:?}", s.name);
+            }
         }
     }
 
