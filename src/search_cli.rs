@@ -23,7 +23,8 @@ pub struct SearchArgs {
     /// Worker threads (default: every core).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// The memory for the memo and OPT tables, in MiB; when full, entries are replaced.
+    /// The most memory for the memo and OPT tables, in MiB: they start small and grow as
+    /// the search needs; at the bound, entries are replaced.
     #[arg(long, value_name = "M", default_value_t = 1024)]
     pub memory_mb: usize,
     /// Write the adversary's winning strategy as a decision table (when the adversary wins).

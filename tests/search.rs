@@ -57,6 +57,39 @@ fn two_threads_give_the_same_answers_as_one() {
 }
 
 #[test]
+fn the_mirror_symmetry_of_square_boxes_changes_no_answer() {
+    // Square boxes identify each position with its mirror image in the diagonal; the answers
+    // (and, at ratio 1, the adversary's win) are those of the search without it.
+    // The answers the reference's runs give, where there is one (RESULTS.md: robot wins at
+    // 7/6 in 3 x 3 and 4 x 4; ratio 1 is always certified).
+    for (n, num, den, need_exit, expected) in [
+        (3, 7, 6, true, Some(false)),
+        (3, 1, 1, false, Some(true)),
+        (4, 7, 6, true, Some(false)),
+        (4, 7, 6, false, None),
+        (4, 9, 8, true, None),
+        (4, 10, 9, false, None),
+        (4, 1, 1, true, Some(true)),
+    ] {
+        let problem = Problem::new(n, n, num, den, need_exit).unwrap();
+        let plain = Solver::new(problem.clone(), MEMORY, false).without_symmetry();
+        let mirrored = Solver::new(problem, MEMORY, false);
+        let (a, b) = (plain.solve(), mirrored.solve());
+        assert_eq!(a, b, "{n}x{n} at {num}/{den}, exit {need_exit}");
+        if let Some(e) = expected {
+            assert_eq!(a, e, "{n}x{n} at {num}/{den}");
+        }
+        // Never more robot nodes than without the symmetry, beyond the noise of the
+        // move order.
+        let (p, m) = (plain.stats().robot_nodes, mirrored.stats().robot_nodes);
+        assert!(
+            m <= p + p / 10,
+            "{n}x{n} at {num}/{den}: {m} robot nodes, {p} without"
+        );
+    }
+}
+
+#[test]
 fn a_stopped_search_decides_nothing() {
     let solver = Solver::new(Problem::new(4, 5, 9, 8, true).unwrap(), MEMORY, false);
     solver.stop();

@@ -32,6 +32,9 @@ pub struct Board {
     exit_needs: [Mask; 64],
     /// `exit_forbids[x]`: the cells that must not be free for `x` to be an exit.
     exit_forbids: [Mask; 64],
+    /// In a square box, `transposed_rows[r << cols | bits]`: the transpose of row `r` holding
+    /// `bits` (empty otherwise).
+    transposed_rows: Vec<Mask>,
 }
 
 impl Board {
@@ -68,6 +71,7 @@ impl Board {
             neighbours: [0; 64],
             exit_needs: [0; 64],
             exit_forbids: [0; 64],
+            transposed_rows: Vec::new(),
         };
         for r in 0..rows {
             b.first_col |= bit(r * cols);
@@ -84,6 +88,16 @@ impl Board {
         }
         for i in 0..cells {
             b.neighbours[i as usize] = b.nb4(bit(i));
+        }
+        if rows == cols {
+            b.transposed_rows = (0..rows << cols)
+                .map(|key| {
+                    let (r, bits) = (key >> cols, key & ((1 << cols) - 1));
+                    (0..cols)
+                        .filter(|c| bits >> c & 1 == 1)
+                        .fold(0, |m, c| m | bit(c * cols + r))
+                })
+                .collect();
         }
         // The exit rule of the chained staircase (spec "Chaining blocks").
         for rx in 1..rows {
@@ -108,6 +122,32 @@ impl Board {
             }
         }
         Ok(b)
+    }
+
+    /// Whether the box is square: then the transpose (the mirror in the main diagonal) maps
+    /// the box to itself and fixes the start, and every rule of the game is symmetric under
+    /// it (the exit rule asks for both the north and the west neighbour and forbids a region
+    /// that is its own mirror image), so mirrored positions have the same value.
+    #[inline]
+    pub fn is_square(&self) -> bool {
+        !self.transposed_rows.is_empty()
+    }
+
+    /// The mirror image of `m` in the main diagonal (square boxes only).
+    #[inline]
+    pub fn transpose(&self, m: Mask) -> Mask {
+        debug_assert!(self.is_square());
+        let n = self.cols;
+        let row = (1 << n) - 1;
+        (0..n).fold(0, |t, r| {
+            t | self.transposed_rows[((r << n) | (m >> (r * n) & row) as u32) as usize]
+        })
+    }
+
+    /// The mirror image of cell `i` in the main diagonal (square boxes only).
+    #[inline]
+    pub fn transpose_cell(&self, i: u32) -> u32 {
+        (i % self.cols) * self.cols + i / self.cols
     }
 
     /// Every cell of the box.
@@ -279,6 +319,43 @@ mod tests {
         // Cell (1, 0): north, south, east; nothing wraps to the previous row's end.
         assert_eq!(b.neighbours(4), bit(0) | bit(8) | bit(5));
         assert_eq!(b.components(bit(0) | bit(2) | bit(3)), 2);
+    }
+
+    #[test]
+    fn the_transpose_of_a_square_box_preserves_every_rule() {
+        let b = Board::new(5, 5).unwrap();
+        assert!(b.is_square() && !Board::new(4, 5).unwrap().is_square());
+        // (0, 1) <-> (1, 0), (1, 3) <-> (3, 1), the diagonal stays.
+        assert_eq!(b.transpose(bit(1)), bit(5));
+        assert_eq!(b.transpose_cell(b.index(1, 3)), b.index(3, 1));
+        assert_eq!(
+            b.transpose(bit(0) | bit(6) | bit(24)),
+            bit(0) | bit(6) | bit(24)
+        );
+        let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+        for _ in 0..2000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let p = (x & b.full()) | 1;
+            let t = b.transpose(p);
+            assert_eq!(b.transpose(t), p);
+            assert_eq!(t.count_ones(), p.count_ones());
+            for i in 0..b.cells {
+                assert_eq!(t >> b.transpose_cell(i) & 1, p >> i & 1);
+            }
+            assert_eq!(b.is_simple(t), b.is_simple(p), "{p:x}");
+            assert_eq!(b.exit_of(t).is_some(), b.exit_of(p).is_some(), "{p:x}");
+            assert_eq!(b.components(t), b.components(p));
+            let known = b.nb8(p) | p;
+            for need_exit in [false, true] {
+                assert_eq!(
+                    b.feasible(t, b.transpose(known), need_exit),
+                    b.feasible(p, known, need_exit),
+                    "{p:x}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -1,14 +1,93 @@
-//! Bounded, shared transposition tables: fixed-size open addressing split into shards behind
-//! their own locks, so both cores can read and write at once. When the probe window of a key
-//! is full, the entry holding the least information (the narrowest interval) is replaced, so
-//! the table never grows beyond its budget and never forgets a settled position for an
-//! unsettled one.
+//! Bounded, shared transposition tables: open addressing split into shards behind their own
+//! locks, so both cores can read and write at once. A shard starts small and doubles when it
+//! fills up, up to its share of the budget, so a small box pays only for the memory (and the
+//! first-touch page faults) its search uses. Once a shard is at its bound and the probe window
+//! of a key is full, the entry holding the least information (the narrowest interval) is
+//! replaced, so the table never grows beyond its budget and never forgets a settled position
+//! for an unsettled one.
 
 use super::board::Mask;
 use std::sync::Mutex;
 
 /// How many slots a key may occupy: its home slot and the next ones.
 const PROBES: usize = 8;
+
+/// The number of shards (a power of two).
+const SHARD_BITS: u32 = 6;
+
+/// The slots a shard starts with (it doubles from there).
+const INITIAL_SLOTS: usize = 1 << 10;
+
+/// One shard: its slots (a power of two of them), how many are occupied, and the most it may
+/// grow to.
+struct Shard<S> {
+    slots: Vec<S>,
+    used: usize,
+    max_slots: usize,
+}
+
+impl<S: Copy + Default> Shard<S> {
+    fn new(max_slots: usize) -> Shard<S> {
+        let len = INITIAL_SLOTS.min(max_slots);
+        Shard {
+            slots: vec![S::default(); len],
+            used: 0,
+            max_slots,
+        }
+    }
+
+    /// Counts a newly occupied slot and grows the shard when it is three quarters full.
+    fn occupied_one_more(&mut self, home: impl Fn(&S, usize) -> usize, empty: impl Fn(&S) -> bool) {
+        self.used += 1;
+        if self.used * 4 > self.slots.len() * 3 {
+            self.grow(home, empty);
+        }
+    }
+
+    /// Doubles the shard unless it is at its bound (then returns false): every entry is
+    /// placed again in the larger table by `home` (the slot index for a table of the given
+    /// length); `empty` tells unused slots.
+    fn grow(&mut self, home: impl Fn(&S, usize) -> usize, empty: impl Fn(&S) -> bool) -> bool {
+        let len = self.slots.len();
+        if len >= self.max_slots {
+            return false;
+        }
+        let new_len = len * 2;
+        let mut grown = vec![S::default(); new_len];
+        let mut used = 0;
+        for s in &self.slots {
+            if empty(s) {
+                continue;
+            }
+            let h = home(s, new_len);
+            // A window without room (rare at half load) loses the entry: the table is lossy
+            // anyway, and a missing entry only costs a search.
+            if let Some(i) = (0..PROBES)
+                .map(|probe| (h + probe) & (new_len - 1))
+                .find(|&i| empty(&grown[i]))
+            {
+                grown[i] = *s;
+                used += 1;
+            }
+        }
+        self.slots = grown;
+        self.used = used;
+        true
+    }
+}
+
+/// The slots of a table of about `bytes` bytes with slots of `slot` bytes, per shard: a power
+/// of two, at least one probe window.
+fn max_slots_per_shard(bytes: usize, slot: usize) -> usize {
+    let total = (bytes / slot).max(PROBES << SHARD_BITS);
+    // The largest power of two not above `total`, split between the shards.
+    let total = if total.is_power_of_two() {
+        total
+    } else {
+        total.next_power_of_two() / 2
+    };
+    (total >> SHARD_BITS).max(PROBES)
+}
 
 /// What is known about `need(F, V, p)`, the least step count with which the adversary wins:
 /// it lies in `(lo, hi]`.
@@ -96,48 +175,66 @@ fn slot_hi(s: &Slot) -> i16 {
 
 /// The table of [`Interval`]s keyed by (F, V, p).
 pub struct Memo {
-    shards: Vec<Mutex<Vec<Slot>>>,
-    shard_bits: u32,
-    slots_per_shard: usize,
+    shards: Vec<Mutex<Shard<Slot>>>,
+}
+
+/// The hash of a memo key: the low [`SHARD_BITS`] pick the shard, the rest the slot.
+fn memo_hash(free: Mask, visited: Mask, at: u32) -> u64 {
+    let h = free.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ visited.wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ u64::from(at + 7).wrapping_mul(0x1656_67B1_9E37_79F9);
+    h ^ (h >> 29)
+}
+
+/// The home slot of hash `h` in a shard of `len` slots.
+fn slot_of(h: u64, len: usize) -> usize {
+    ((h >> SHARD_BITS) as usize) & (len - 1)
+}
+
+fn memo_home(s: &Slot, len: usize) -> usize {
+    slot_of(memo_hash(s[0], s[1], slot_at(s) - 1), len)
+}
+
+fn memo_empty(s: &Slot) -> bool {
+    slot_at(s) == 0
 }
 
 impl Memo {
-    /// A table using about `bytes` bytes (at least one shard of `PROBES` slots).
+    /// A table using at most about `bytes` bytes (at least one shard of `PROBES` slots); it
+    /// starts small and grows as entries arrive.
     pub fn with_bytes(bytes: usize) -> Memo {
-        let slot = std::mem::size_of::<Slot>();
-        let total = (bytes / slot).max(PROBES * 64).next_power_of_two() / 2;
-        let shard_bits = 6;
-        let slots_per_shard = (total >> shard_bits).max(PROBES);
+        let max = max_slots_per_shard(bytes, std::mem::size_of::<Slot>());
         Memo {
-            shards: (0..1 << shard_bits)
-                .map(|_| Mutex::new(vec![[0u64; 3]; slots_per_shard]))
+            shards: (0..1 << SHARD_BITS)
+                .map(|_| Mutex::new(Shard::new(max)))
                 .collect(),
-            shard_bits,
-            slots_per_shard,
         }
     }
 
-    /// The number of slots.
+    /// The number of slots the table may grow to.
     pub fn capacity(&self) -> usize {
-        self.shards.len() * self.slots_per_shard
+        self.shards.len() * self.lock(0).max_slots
     }
 
-    fn home(&self, free: Mask, visited: Mask, at: u32) -> (usize, usize) {
-        let mut h = free.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-            ^ visited.wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-            ^ u64::from(at + 7).wrapping_mul(0x1656_67B1_9E37_79F9);
-        h ^= h >> 29;
-        let shard = (h as usize) & ((1 << self.shard_bits) - 1);
-        let slot = ((h >> self.shard_bits) as usize) % self.slots_per_shard;
-        (shard, slot)
+    /// The number of slots allocated now.
+    pub fn allocated(&self) -> usize {
+        (0..self.shards.len())
+            .map(|i| self.lock(i).slots.len())
+            .sum()
+    }
+
+    fn lock(&self, shard: usize) -> std::sync::MutexGuard<'_, Shard<Slot>> {
+        self.shards[shard].lock().unwrap_or_else(|e| e.into_inner())
     }
 
     /// What is known about (F, V, p).
     pub fn get(&self, free: Mask, visited: Mask, at: u32) -> Entry {
-        let (shard, home) = self.home(free, visited, at);
-        let slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
+        let h = memo_hash(free, visited, at);
+        let shard = self.lock((h as usize) & ((1 << SHARD_BITS) - 1));
+        let len = shard.slots.len();
+        let home = slot_of(h, len);
         for probe in 0..PROBES {
-            let s = &slots[(home + probe) % self.slots_per_shard];
+            let s = &shard.slots[(home + probe) & (len - 1)];
             if slot_at(s) == 0 {
                 break;
             }
@@ -185,116 +282,160 @@ impl Memo {
                 commit_from,
             ),
         ];
-        let (shard, home) = self.home(free, visited, at);
-        let mut slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
-        let n = self.slots_per_shard;
-        let mut victim = home;
-        let mut victim_width = i32::MIN;
-        for probe in 0..PROBES {
-            let i = (home + probe) % n;
-            let s = &mut slots[i];
-            if slot_at(s) == 0 {
-                *s = fresh;
-                return;
+        let h = memo_hash(free, visited, at);
+        let mut shard = self.lock((h as usize) & ((1 << SHARD_BITS) - 1));
+        loop {
+            let len = shard.slots.len();
+            let home = slot_of(h, len);
+            let mut victim = home;
+            let mut victim_width = i32::MIN;
+            for probe in 0..PROBES {
+                let i = (home + probe) & (len - 1);
+                let s = &mut shard.slots[i];
+                if slot_at(s) == 0 {
+                    *s = fresh;
+                    shard.occupied_one_more(memo_home, memo_empty);
+                    return;
+                }
+                if s[0] == free && s[1] == visited && slot_at(s) == at + 1 {
+                    let lo = slot_lo(s).max(clamp16(known.lo));
+                    let hi = slot_hi(s).min(clamp16(known.hi));
+                    let c = slot_commit_from(s).max(commit_from);
+                    let r = if refutation != 0 {
+                        refutation
+                    } else {
+                        slot_refutation(s)
+                    };
+                    s[2] = pack(at, r, lo, hi, c);
+                    return;
+                }
+                let width = i32::from(slot_hi(s)) - i32::from(slot_lo(s));
+                if width > victim_width {
+                    victim_width = width;
+                    victim = i;
+                }
             }
-            if s[0] == free && s[1] == visited && slot_at(s) == at + 1 {
-                let lo = slot_lo(s).max(clamp16(known.lo));
-                let hi = slot_hi(s).min(clamp16(known.hi));
-                let c = slot_commit_from(s).max(commit_from);
-                let r = if refutation != 0 {
-                    refutation
-                } else {
-                    slot_refutation(s)
-                };
-                s[2] = pack(at, r, lo, hi, c);
+            // A full window: grow the shard if it may, else replace the least informative.
+            if !shard.grow(memo_home, memo_empty) {
+                shard.slots[victim] = fresh;
                 return;
-            }
-            let width = i32::from(slot_hi(s)) - i32::from(slot_lo(s));
-            if width > victim_width {
-                victim_width = width;
-                victim = i;
             }
         }
-        slots[victim] = fresh;
     }
 }
 
-/// What the [`OptCache`] knows about OPT of a polygon.
+/// What the [`OptCache`] knows about OPT of a polygon: `lo <= OPT <= hi` (exact when equal).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum OptKnown {
-    /// OPT exactly.
-    Exact(u32),
-    /// A proven lower bound (the exact value was not needed yet).
-    AtLeast(u32),
+pub struct OptBounds {
+    /// A proven lower bound.
+    pub lo: u32,
+    /// The length of a known closed walk through the polygon (`u32::MAX` if none is known).
+    pub hi: u32,
 }
 
-const EXACT_FLAG: u64 = 1 << 32;
+impl OptBounds {
+    /// OPT is `v`.
+    pub fn exact(v: u32) -> OptBounds {
+        OptBounds { lo: v, hi: v }
+    }
 
-/// A bounded shared cache of OPT (or a proven lower bound on it) by polygon.
+    /// OPT, if the bounds meet.
+    pub fn value(self) -> Option<u32> {
+        (self.lo == self.hi).then_some(self.lo)
+    }
+
+    fn pack(self) -> u64 {
+        u64::from(self.lo) | u64::from(self.hi) << 32
+    }
+
+    fn unpack(v: u64) -> OptBounds {
+        OptBounds {
+            lo: v as u32,
+            hi: (v >> 32) as u32,
+        }
+    }
+}
+
+/// A bounded shared cache of what is known about OPT ([`OptBounds`]) by polygon.
 pub struct OptCache {
-    shards: Vec<Mutex<Vec<[u64; 2]>>>,
-    slots_per_shard: usize,
+    shards: Vec<Mutex<Shard<[u64; 2]>>>,
+}
+
+fn opt_hash(p: Mask) -> u64 {
+    let h = p.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    h ^ (h >> 31)
+}
+
+fn opt_home(s: &[u64; 2], len: usize) -> usize {
+    slot_of(opt_hash(s[0]), len)
+}
+
+fn opt_empty(s: &[u64; 2]) -> bool {
+    s[0] == 0
 }
 
 impl OptCache {
-    /// A cache using about `bytes` bytes.
+    /// A cache using at most about `bytes` bytes; it starts small and grows.
     pub fn with_bytes(bytes: usize) -> OptCache {
-        let total = (bytes / 16).max(PROBES * 64).next_power_of_two() / 2;
-        let slots_per_shard = (total >> 6).max(PROBES);
+        let max = max_slots_per_shard(bytes, 16);
         OptCache {
-            shards: (0..64)
-                .map(|_| Mutex::new(vec![[0u64; 2]; slots_per_shard]))
+            shards: (0..1 << SHARD_BITS)
+                .map(|_| Mutex::new(Shard::new(max)))
                 .collect(),
-            slots_per_shard,
         }
     }
 
-    fn home(&self, p: Mask) -> (usize, usize) {
-        let h = p.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let h = h ^ (h >> 31);
-        (
-            (h & 63) as usize,
-            ((h >> 6) as usize) % self.slots_per_shard,
-        )
+    fn lock(&self, shard: usize) -> std::sync::MutexGuard<'_, Shard<[u64; 2]>> {
+        self.shards[shard].lock().unwrap_or_else(|e| e.into_inner())
     }
 
     /// What is known about OPT of `p` (which is never 0: it holds the start).
-    pub fn get(&self, p: Mask) -> Option<OptKnown> {
-        let (shard, home) = self.home(p);
-        let slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
+    pub fn get(&self, p: Mask) -> Option<OptBounds> {
+        let h = opt_hash(p);
+        let shard = self.lock((h as usize) & ((1 << SHARD_BITS) - 1));
+        let len = shard.slots.len();
+        let home = slot_of(h, len);
         (0..PROBES)
-            .map(|probe| slots[(home + probe) % self.slots_per_shard])
+            .map(|probe| shard.slots[(home + probe) & (len - 1)])
             .take_while(|s| s[0] != 0)
             .find(|s| s[0] == p)
-            .map(|s| {
-                if s[1] & EXACT_FLAG != 0 {
-                    OptKnown::Exact(s[1] as u32)
-                } else {
-                    OptKnown::AtLeast(s[1] as u32)
-                }
-            })
+            .map(|s| OptBounds::unpack(s[1]))
     }
 
-    /// Stores what is known about OPT of `p` (replacing the home slot when the window is
-    /// full). An exact value is never replaced by a bound.
-    pub fn put(&self, p: Mask, known: OptKnown) {
-        let (shard, home) = self.home(p);
-        let mut slots = self.shards[shard].lock().unwrap_or_else(|e| e.into_inner());
-        let n = self.slots_per_shard;
-        let at = (0..PROBES)
-            .map(|probe| (home + probe) % n)
-            .find(|&i| slots[i][0] == 0 || slots[i][0] == p)
-            .unwrap_or(home);
-        if slots[at][0] == p && slots[at][1] & EXACT_FLAG != 0 {
-            return;
+    /// Adds what is known about OPT of `p` to what was known (the bounds only tighten;
+    /// the home slot is replaced when the window is full and the table at its bound).
+    pub fn put(&self, p: Mask, known: OptBounds) {
+        let h = opt_hash(p);
+        let mut shard = self.lock((h as usize) & ((1 << SHARD_BITS) - 1));
+        loop {
+            let len = shard.slots.len();
+            let home = slot_of(h, len);
+            let found = (0..PROBES)
+                .map(|probe| (home + probe) & (len - 1))
+                .find(|&i| shard.slots[i][0] == 0 || shard.slots[i][0] == p);
+            match found {
+                Some(i) if shard.slots[i][0] == p => {
+                    let old = OptBounds::unpack(shard.slots[i][1]);
+                    let merged = OptBounds {
+                        lo: old.lo.max(known.lo),
+                        hi: old.hi.min(known.hi),
+                    };
+                    shard.slots[i][1] = merged.pack();
+                    return;
+                }
+                Some(i) => {
+                    shard.slots[i] = [p, known.pack()];
+                    shard.occupied_one_more(opt_home, opt_empty);
+                    return;
+                }
+                None => {
+                    if !shard.grow(opt_home, opt_empty) {
+                        shard.slots[home] = [p, known.pack()];
+                        return;
+                    }
+                }
+            }
         }
-        slots[at] = [
-            p,
-            match known {
-                OptKnown::Exact(v) => u64::from(v) | EXACT_FLAG,
-                OptKnown::AtLeast(v) => u64::from(v),
-            },
-        ];
     }
 }
 
@@ -350,11 +491,51 @@ mod tests {
             assert!(got == UNKNOWN || got == Interval { lo: 1, hi: 2 });
         }
         let c = OptCache::with_bytes(1);
-        c.put(0b111, OptKnown::AtLeast(2));
-        assert_eq!(c.get(0b111), Some(OptKnown::AtLeast(2)));
-        c.put(0b111, OptKnown::Exact(4));
-        c.put(0b111, OptKnown::AtLeast(2));
-        assert_eq!(c.get(0b111), Some(OptKnown::Exact(4)));
+        let unknown_hi = |lo| OptBounds { lo, hi: u32::MAX };
+        c.put(0b111, unknown_hi(2));
+        assert_eq!(c.get(0b111), Some(unknown_hi(2)));
+        // A walk of length 6 and then a proof of 4: the bounds meet, OPT is 4; a weaker
+        // bound later changes nothing.
+        c.put(0b111, OptBounds { lo: 0, hi: 6 });
+        assert_eq!(c.get(0b111), Some(OptBounds { lo: 2, hi: 6 }));
+        c.put(0b111, OptBounds::exact(4));
+        c.put(0b111, unknown_hi(2));
+        assert_eq!(c.get(0b111).and_then(OptBounds::value), Some(4));
         assert_eq!(c.get(0b101), None);
+    }
+
+    #[test]
+    fn a_table_grows_to_its_bound_and_keeps_what_it_learnt() {
+        // 8 MiB of 24-byte slots: 2^18 slots at most, 2^16 at the start.
+        let m = Memo::with_bytes(8 << 20);
+        assert_eq!(m.capacity(), 1 << 18);
+        assert_eq!(m.allocated(), INITIAL_SLOTS << SHARD_BITS);
+        let keys = 150_000u64;
+        for k in 1..=keys {
+            m.narrow(k, k << 1, (k % 40) as u32, Interval { lo: 3, hi: 7 });
+        }
+        let allocated = m.allocated();
+        assert!(allocated > INITIAL_SLOTS << SHARD_BITS && allocated <= m.capacity());
+        // Grown by doubling, at most three quarters full: almost every key is still there,
+        // and nothing is ever wrong.
+        let mut kept = 0;
+        for k in 1..=keys {
+            match m.get(k, k << 1, (k % 40) as u32).need {
+                UNKNOWN => {}
+                i => {
+                    assert_eq!(i, Interval { lo: 3, hi: 7 });
+                    kept += 1;
+                }
+            }
+        }
+        assert!(kept * 100 >= keys * 99, "kept {kept} of {keys}");
+        let c = OptCache::with_bytes(8 << 20);
+        for p in 1..=keys {
+            c.put(p, OptBounds::exact(p as u32 % 50));
+        }
+        let kept = (1..=keys)
+            .filter(|&p| c.get(p) == Some(OptBounds::exact(p as u32 % 50)))
+            .count() as u64;
+        assert!(kept * 100 >= keys * 99, "kept {kept} of {keys}");
     }
 }

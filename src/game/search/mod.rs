@@ -20,6 +20,13 @@
 //!   on); its value is s + the exact shortest completion. This is a line of the pure game, so
 //!   it only speeds the search up.
 //! - need(F, V, p), the least s with which the adversary wins, is memoised as an interval.
+//! - In a square box the transpose (mirror in the diagonal) maps the game to itself, so a
+//!   position and its mirror image share one memo entry, and a polygon and its mirror image
+//!   one OPT entry.
+//! - A commit is settled from bounds when they suffice (a greedy completion above the exact
+//!   one and a colour count below it, a greedy closed walk above OPT and proven bounds below
+//!   it, cached per polygon); the exact completion and the bounded exact OPT run only when
+//!   the bounds leave it open.
 //!
 //! Parallelism: the shallow levels of the AND-OR tree run their children on a rayon pool
 //! (the caller's), sharing one bounded memo; a sibling that settles its node cancels the
@@ -31,11 +38,11 @@ pub mod strategy;
 pub mod tours;
 
 use board::{Board, Mask, bit};
-use memo::{Interval, Memo, OptCache, OptKnown};
+use memo::{Interval, Memo, OptBounds, OptCache};
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use tours::{Tours, cheap_opt_bound, greedy_completion};
+use tours::{Tours, cheap_opt_bound, completion_lower_bound, greedy_completion, greedy_tour};
 
 /// The question: does an adversary in the box certify `num/den`?
 #[derive(Clone, Debug)]
@@ -75,9 +82,12 @@ impl Problem {
         })
     }
 
-    /// The least robot value the adversary wins with against OPT `opt`: ceil(A opt / B).
+    /// The least robot value the adversary wins with against OPT `opt`: ceil(A opt / B)
+    /// (saturated at `i32::MAX`, which no walk reaches: an unknown bound is `u32::MAX`).
     pub fn value_needed(&self, opt: u32) -> i32 {
-        (u64::from(self.num) * u64::from(opt)).div_ceil(u64::from(self.den)) as i32
+        (u64::from(self.num) * u64::from(opt))
+            .div_ceil(u64::from(self.den))
+            .min(i32::MAX as u64) as i32
     }
 }
 
@@ -144,6 +154,9 @@ enum Commit {
     Hopeless(i32),
     /// The adversary wins by committing iff s >= this.
     Need(i32),
+    /// The adversary wins by committing with this many steps or more (an upper bound on the
+    /// exact need, from a known walk through P; the exact OPT was not needed).
+    WinsFrom(i32),
 }
 
 thread_local! {
@@ -165,6 +178,8 @@ pub struct Solver {
     /// Set by [`Solver::stop`]: every node then answers `Cancelled`, so nothing more is
     /// stored and the root returns at once.
     stopped: AtomicBool,
+    /// Whether mirrored positions of a square box share their memo entries.
+    symmetry: bool,
 }
 
 impl Solver {
@@ -178,6 +193,77 @@ impl Solver {
             counters: Counters::default(),
             parallel_depth: if parallel { 12 } else { 0 },
             stopped: AtomicBool::new(false),
+            symmetry: true,
+        }
+    }
+
+    /// The same solver without the mirror symmetry of square boxes (every position is
+    /// searched in its own orientation): for cross-checks and measurements.
+    pub fn without_symmetry(mut self) -> Solver {
+        self.symmetry = false;
+        self
+    }
+
+    /// Whether this search identifies mirrored positions (square boxes only).
+    fn mirrored(&self) -> bool {
+        self.symmetry && self.problem.board.is_square()
+    }
+
+    /// The memo's key for (F, V, p): in a square box the smaller of the position and its
+    /// mirror image (both have the same value), and whether the key is the mirror image.
+    fn memo_key(&self, free: Mask, visited: Mask, at: u32) -> (Mask, Mask, u32, bool) {
+        if !self.mirrored() {
+            return (free, visited, at, false);
+        }
+        let b = &self.problem.board;
+        let t = (
+            b.transpose(free),
+            b.transpose(visited),
+            b.transpose_cell(at),
+        );
+        if t < (free, visited, at) {
+            (t.0, t.1, t.2, true)
+        } else {
+            (free, visited, at, false)
+        }
+    }
+
+    /// What the memo knows about (F, V, p) (a refutation in the orientation asked for).
+    fn memo_get(&self, free: Mask, visited: Mask, at: u32) -> memo::Entry {
+        let (f, v, a, mirror) = self.memo_key(free, visited, at);
+        let mut e = self.memo.get(f, v, a);
+        if mirror {
+            e.refutation = e.refutation.map(|c| self.problem.board.transpose_cell(c));
+        }
+        e
+    }
+
+    /// [`Memo::learn`] for (F, V, p) under its memo key.
+    fn memo_learn(
+        &self,
+        free: Mask,
+        visited: Mask,
+        at: u32,
+        known: Interval,
+        commit_from: i32,
+        refutation: Option<u32>,
+    ) {
+        let (f, v, a, mirror) = self.memo_key(free, visited, at);
+        let refutation = if mirror {
+            refutation.map(|c| self.problem.board.transpose_cell(c))
+        } else {
+            refutation
+        };
+        self.memo.learn(f, v, a, known, commit_from, refutation);
+    }
+
+    /// The OPT cache's key for polygon `p`: the smaller of it and its mirror image in a
+    /// square box (OPT is the same).
+    fn opt_key(&self, p: Mask) -> Mask {
+        if self.mirrored() {
+            p.min(self.problem.board.transpose(p))
+        } else {
+            p
         }
     }
 
@@ -250,31 +336,43 @@ impl Solver {
     /// OPT of `p` if it is at most `limit`, else `Err` with a proven lower bound above
     /// `limit`; what is learnt is cached (a bound lets a later query start above it).
     fn opt_at_most(&self, p: Mask, limit: u32) -> Result<u32, u32> {
-        let known = match self.opts.get(p) {
-            Some(OptKnown::Exact(o)) => return if o <= limit { Ok(o) } else { Err(o) },
-            Some(OptKnown::AtLeast(lb)) if lb > limit => return Err(lb),
-            Some(OptKnown::AtLeast(lb)) => lb,
-            None => 0,
-        };
+        let known = self.opt_bounds(p);
+        let key = self.opt_key(p);
+        if let Some(o) = known.value() {
+            return if o <= limit { Ok(o) } else { Err(o) };
+        }
+        if known.lo > limit {
+            return Err(known.lo);
+        }
         self.counters.opt_calls.fetch_add(1, Ordering::Relaxed);
-        let r = with_tours(|t| t.opt_at_most(&self.problem.board, p, known, limit));
+        let r = with_tours(|t| t.opt_at_most(&self.problem.board, p, known.lo, limit));
         self.opts.put(
-            p,
+            key,
             match r {
-                Ok(o) => OptKnown::Exact(o),
-                Err(lb) => OptKnown::AtLeast(lb),
+                Ok(o) => OptBounds::exact(o),
+                Err(lb) => OptBounds {
+                    lo: lb,
+                    hi: u32::MAX,
+                },
             },
         );
         r
     }
 
-    /// The best lower bound on OPT of `p` known without search (cached bound or exact value,
-    /// else the colour bound).
-    fn opt_lower_bound(&self, p: Mask) -> u32 {
-        match self.opts.get(p) {
-            Some(OptKnown::Exact(o) | OptKnown::AtLeast(o)) => o,
-            None => cheap_opt_bound(&self.problem.board, p),
+    /// What is known about OPT of `p` without the exact search: the cached bounds, else the
+    /// colour bound below and a greedy tour above (then cached).
+    fn opt_bounds(&self, p: Mask) -> OptBounds {
+        let key = self.opt_key(p);
+        if let Some(known) = self.opts.get(key) {
+            return known;
         }
+        let b = &self.problem.board;
+        let bounds = OptBounds {
+            lo: cheap_opt_bound(b, p),
+            hi: greedy_tour(b, p),
+        };
+        self.opts.put(key, bounds);
+        bounds
     }
 
     /// The exact value of committing P = F at (F, V, p); with `steps`, may answer
@@ -285,29 +383,62 @@ impl Solver {
         if !b.is_simple(free) || (self.problem.need_exit && b.exit_of(free).is_none()) {
             return Commit::Illegal;
         }
-        if let Some(s) = steps {
-            // Hopeless if even a greedy (too long) completion and the best known lower bound
-            // on OPT leave the robot's value short of what the ratio needs.
-            let opt_lb = self.opt_lower_bound(free);
-            let Some(ub) = greedy_completion(b, free, visited, at) else {
+        let Some(s) = steps else {
+            self.counters.completions.fetch_add(1, Ordering::Relaxed);
+            let Some(mc) = with_tours(|t| t.completion(b, free, visited, at)) else {
                 return Commit::Illegal;
             };
-            let from = self.problem.value_needed(opt_lb) - ub as i32;
-            if s < from {
-                return Commit::Hopeless(from);
-            }
-        }
-        self.counters.completions.fetch_add(1, Ordering::Relaxed);
-        let Some(mc) = with_tours(|t| t.completion(b, free, visited, at)) else {
+            return Commit::Need(self.problem.value_needed(self.opt(free)) - mc as i32);
+        };
+        // Committing wins with s steps iff B (s + mc) >= A OPT for the exact completion mc.
+        // Bounds first: the greedy completion above mc and a colour count below it, the
+        // cached or cheap bounds on OPT (a greedy tour above it).
+        let Some(mc_hi) = greedy_completion(b, free, visited, at) else {
             return Commit::Illegal;
         };
-        let mc = mc as i32;
-        let Some(s) = steps else {
-            return Commit::Need(self.problem.value_needed(self.opt(free)) - mc);
+        let mc_lo = if free & !visited == 0 {
+            // Nothing left to visit: the greedy walk is the walk home, exact.
+            mc_hi
+        } else {
+            completion_lower_bound(b, free, visited, at).min(mc_hi)
         };
-        // Committing wins with s steps iff B (s + mc) >= A OPT, i.e. OPT <= this limit: OPT
-        // is searched only that far.
-        let limit = (i64::from(self.problem.den) * i64::from(s + mc)) / i64::from(self.problem.num);
+        let (mc_hi, mc_lo) = (mc_hi as i32, mc_lo as i32);
+        let known = self.opt_bounds(free);
+        let from = self.problem.value_needed(known.lo) - mc_hi;
+        if s < from {
+            return Commit::Hopeless(from);
+        }
+        if s >= self.problem.value_needed(known.hi) - mc_lo {
+            // A known walk through P short enough against the least possible completion.
+            let c = self.problem.value_needed(known.hi) - mc_lo;
+            return if known.value().is_some() && mc_lo == mc_hi {
+                Commit::Need(c)
+            } else {
+                Commit::WinsFrom(c)
+            };
+        }
+        // The exact completion (unless its bounds meet), then the exact OPT searched only as
+        // far as that completion allows: OPT above the limit loses. (Searching OPT first up
+        // to the greedy completion's limit saves most exact completions but costs more in
+        // the longer OPT searches than it saves.)
+        let mc = if mc_lo == mc_hi {
+            mc_hi
+        } else {
+            self.counters.completions.fetch_add(1, Ordering::Relaxed);
+            let Some(mc) = with_tours(|t| t.completion(b, free, visited, at)) else {
+                return Commit::Illegal;
+            };
+            mc as i32
+        };
+        if s >= self.problem.value_needed(known.hi) - mc {
+            let c = self.problem.value_needed(known.hi) - mc;
+            return if known.value().is_some() {
+                Commit::Need(c)
+            } else {
+                Commit::WinsFrom(c)
+            };
+        }
+        let limit = i64::from(self.problem.den) * i64::from(s + mc) / i64::from(self.problem.num);
         match self.opt_at_most(free, limit.clamp(0, i64::from(u32::MAX)) as u32) {
             Ok(opt) => Commit::Need(self.problem.value_needed(opt) - mc),
             Err(lb) => Commit::Hopeless(self.problem.value_needed(lb) - mc),
@@ -399,7 +530,7 @@ impl Solver {
         if cancel.is_set() || self.stopped.load(Ordering::Relaxed) {
             return Outcome::Cancelled;
         }
-        let e = self.memo.get(free, visited, at);
+        let e = self.memo_get(free, visited, at);
         if s >= e.need.hi {
             self.counters.memo_hits.fetch_add(1, Ordering::Relaxed);
             return Outcome::AdversaryWins;
@@ -410,8 +541,7 @@ impl Solver {
         }
         self.counters.robot_nodes.fetch_add(1, Ordering::Relaxed);
         let robot_wins = |lo: i32| {
-            self.memo
-                .narrow(free, visited, at, Interval { lo, hi: i32::MAX });
+            self.memo_learn(free, visited, at, Interval { lo, hi: i32::MAX }, 0, None);
             Outcome::RobotWins
         };
         // What committing is worth; skipped when an earlier visit showed it needs more steps.
@@ -421,8 +551,9 @@ impl Solver {
                 Commit::Illegal => (i32::MAX, i32::MAX),
                 Commit::Hopeless(from) => (i32::MAX, from),
                 Commit::Need(c) => (c, c),
+                Commit::WinsFrom(c) => (c, 0),
             };
-            self.memo.learn(
+            self.memo_learn(
                 free,
                 visited,
                 at,
@@ -434,11 +565,16 @@ impl Solver {
         } else {
             Commit::Hopeless(e.commit_from)
         };
+        if let Commit::WinsFrom(c) = commit {
+            // Committing wins with these steps (c <= s): the memo now holds need <= c.
+            debug_assert!(c <= s);
+            return Outcome::AdversaryWins;
+        }
         if free & !visited == 0 {
             // Terminal: the polygon is F, the robot walks home; the commit's need is the need.
             return match commit {
                 Commit::Hopeless(from) => {
-                    self.memo.narrow(
+                    self.memo_learn(
                         free,
                         visited,
                         at,
@@ -446,13 +582,15 @@ impl Solver {
                             lo: from - 1,
                             hi: i32::MAX,
                         },
+                        0,
+                        None,
                     );
                     Outcome::RobotWins
                 }
                 Commit::Illegal => robot_wins(i32::MAX - 1),
+                Commit::WinsFrom(_) => unreachable!("answered above"),
                 Commit::Need(c) => {
-                    self.memo
-                        .narrow(free, visited, at, Interval { lo: c - 1, hi: c });
+                    self.memo_learn(free, visited, at, Interval { lo: c - 1, hi: c }, 0, None);
                     if s >= c {
                         Outcome::AdversaryWins
                     } else {
@@ -538,7 +676,7 @@ impl Solver {
         };
         match outcome {
             Outcome::RobotWins => {
-                self.memo.learn(
+                self.memo_learn(
                     free,
                     visited,
                     at,
@@ -552,7 +690,7 @@ impl Solver {
                 Outcome::RobotWins
             }
             Outcome::AdversaryWins => {
-                self.memo.narrow(
+                self.memo_learn(
                     free,
                     visited,
                     at,
@@ -560,6 +698,8 @@ impl Solver {
                         lo: i32::MIN,
                         hi: s.min(hi),
                     },
+                    0,
+                    None,
                 );
                 Outcome::AdversaryWins
             }

@@ -2,7 +2,7 @@
 //! polygon code on random polygons in boxes.
 
 use super::board::{Board, Mask, bit};
-use super::tours::{Tours, bridge_bound, cheap_opt_bound};
+use super::tours::{Tours, bridge_bound, cheap_opt_bound, completion_lower_bound, greedy_tour};
 use crate::game::grid::{Cell, CellSet, Polygon};
 use crate::game::offline::{SearchLimit, exact_completion, exact_tour};
 use rand::{Rng, SeedableRng};
@@ -43,6 +43,8 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
     let mut checked = 0;
     // Completions by each of the two exact methods.
     let (mut by_ida, mut by_held_karp) = (0, 0);
+    // Polygons whose greedy walk is a shortest one (it settles winning commits alone).
+    let mut greedy_is_optimal = 0;
     for (rows, cols, trials) in [(4, 5, 150), (5, 6, 60), (3, 7, 60)] {
         let b = Board::new(rows, cols).unwrap();
         for _ in 0..trials {
@@ -65,7 +67,10 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
                 assert_eq!(tours.opt_at_most(&b, p, lb, opt + 4), Ok(opt));
             }
             assert!(cheap_opt_bound(&b, p) <= opt);
-            assert!(bridge_bound(&b, p) <= opt, "bridge bound of {p:x}");
+            // The greedy walk is a real closed walk: never shorter than OPT.
+            let walk = greedy_tour(&b, p);
+            assert!(walk >= opt, "greedy walk {walk} of {p:x}, OPT {opt}");
+            greedy_is_optimal += u32::from(walk == opt);
             // A visited set: a connected prefix of a growth from 0, the robot on one of them.
             let k = rng.random_range(1..=size);
             let mut visited: Mask = 1;
@@ -89,6 +94,14 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
                 theirs,
                 "completion of {p:x} from {at}, V {visited:x}"
             );
+            // The bounds a commit is settled with when they suffice.
+            let ours = ours.expect("a connected polygon has a completion");
+            let below = completion_lower_bound(&b, p, visited, at);
+            let above = super::tours::greedy_completion(&b, p, visited, at).unwrap();
+            assert!(
+                below <= ours && ours <= above,
+                "completion {ours} of {p:x} from {at}, V {visited:x}: bounds {below}, {above}"
+            );
             if (p & !visited).count_ones() > super::tours::HELD_KARP_CELLS {
                 by_ida += 1;
             } else {
@@ -99,6 +112,7 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
         }
     }
     assert_eq!(checked, 270);
+    eprintln!("greedy walk optimal on {greedy_is_optimal} of {checked}");
     assert!(
         by_ida >= 20 && by_held_karp >= 20,
         "both methods checked: IDA* {by_ida}, Held-Karp {by_held_karp}"

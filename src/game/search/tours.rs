@@ -17,7 +17,12 @@ use super::board::{Board, Mask, UNREACHED, bit};
 /// above, it uses the IDA*.
 pub const HELD_KARP_CELLS: u32 = 8;
 
-const TABLE_BITS: u32 = 20;
+/// The failure table has 2^TABLE_BITS slots of 16 bytes: 1 MiB, about the size of a core's
+/// second-level cache. A bounded OPT query of the game search visits a few hundred to a few
+/// thousand states, and every state probes the table, so a table that stays in cache is
+/// worth more than one that forgets less (a forgotten failure is searched again; nothing
+/// else changes).
+const TABLE_BITS: u32 = 16;
 const INFINITE: u32 = 1 << 20;
 
 /// A failed state: `[visited, stamp | at << 32 | budget << 40]` (plain integers, so the table
@@ -64,7 +69,7 @@ impl Default for Tours {
 }
 
 impl Tours {
-    /// Fresh scratch (about 17 MB, allocated zeroed, so touched lazily).
+    /// Fresh scratch (about 1 MiB, allocated zeroed, so touched lazily).
     pub fn new() -> Tours {
         Tours {
             table: vec![[0u64; 2]; 1 << TABLE_BITS],
@@ -488,4 +493,22 @@ pub fn greedy_completion(b: &Board, free: Mask, visited: Mask, p: u32) -> Option
         left &= !next;
         at = next;
     }
+}
+
+/// An upper bound on OPT of `p` (the length of a real closed walk from cell 0 through every
+/// cell of `p`): the greedy walk of [`greedy_completion`] from cell 0; `u32::MAX` if `p` is
+/// not connected.
+pub fn greedy_tour(b: &Board, p: Mask) -> u32 {
+    greedy_completion(b, p, 1, 0).unwrap_or(u32::MAX)
+}
+
+/// A lower bound on the shortest completion (see [`Tours::completion`]): every unvisited cell
+/// is entered once, plus the revisit moves the colour count of [`colour_bound`] asks for.
+pub fn completion_lower_bound(b: &Board, free: Mask, visited: Mask, p: u32) -> u32 {
+    let unvisited = free & !visited;
+    if unvisited == 0 && p == 0 {
+        // Already home with nothing left: the empty walk (the colour count assumes a move).
+        return 0;
+    }
+    unvisited.count_ones() + colour_bound(b, p, unvisited)
 }
