@@ -43,8 +43,6 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
     let mut checked = 0;
     // Completions by each of the two exact methods.
     let (mut by_ida, mut by_held_karp) = (0, 0);
-    // Polygons whose greedy walk is a shortest one (it settles winning commits alone).
-    let mut greedy_is_optimal = 0;
     for (rows, cols, trials) in [(4, 5, 150), (5, 6, 60), (3, 7, 60)] {
         let b = Board::new(rows, cols).unwrap();
         for _ in 0..trials {
@@ -70,7 +68,6 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
             // The greedy walk is a real closed walk: never shorter than OPT.
             let walk = greedy_tour(&b, p);
             assert!(walk >= opt, "greedy walk {walk} of {p:x}, OPT {opt}");
-            greedy_is_optimal += u32::from(walk == opt);
             // A visited set: a connected prefix of a growth from 0, the robot on one of them.
             let k = rng.random_range(1..=size);
             let mut visited: Mask = 1;
@@ -112,7 +109,6 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
         }
     }
     assert_eq!(checked, 270);
-    eprintln!("greedy walk optimal on {greedy_is_optimal} of {checked}");
     assert!(
         by_ida >= 20 && by_held_karp >= 20,
         "both methods checked: IDA* {by_ida}, Held-Karp {by_held_karp}"
