@@ -2,7 +2,7 @@
 //! requests per second per address, messages per second per WebSocket, slow and idle clients.
 //! Every over-limit case gets its problem code (never a 5xx) and changes no game.
 
-use crate::common::{TestApp, assert_problem};
+use crate::common::{Socket, TestApp, assert_problem, connect};
 use futures_util::{SinkExt, StreamExt};
 use lowerbound::Limits;
 use reqwest::Method;
@@ -116,19 +116,6 @@ async fn a_client_may_hold_only_so_many_running_games() {
     assert_eq!(st, 201, "{body}");
     assert_problem(&create().await, 429, "too_many_games");
     app.stop().await;
-}
-
-type Socket =
-    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
-
-async fn connect(app: &TestApp, game: &Value) -> Socket {
-    let url = format!(
-        "{}/v1/games/{}/ws?token={}",
-        app.url.replace("http://", "ws://"),
-        game["id"].as_str().unwrap(),
-        game["token"].as_str().unwrap()
-    );
-    tokio_tungstenite::connect_async(url).await.unwrap().0
 }
 
 async fn next_text(ws: &mut Socket) -> Value {

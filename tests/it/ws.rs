@@ -1,27 +1,11 @@
 //! The WebSocket: the same rules as HTTP, error frames that keep the socket open, the frame
 //! limit, games played half over HTTP and half over the socket, Close frames on shutdown.
 
-use crate::common::TestApp;
+use crate::common::{Socket, TestApp, connect};
 use futures_util::{SinkExt, StreamExt};
 use lowerbound_client::{Client, Outcome};
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
-
-type Socket =
-    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
-
-async fn connect(app: &TestApp, game: &Value) -> Socket {
-    let url = format!(
-        "{}/v1/games/{}/ws?token={}",
-        app.url.replace("http://", "ws://"),
-        game["id"].as_str().unwrap(),
-        game["token"].as_str().unwrap()
-    );
-    tokio_tungstenite::connect_async(url)
-        .await
-        .expect("the upgrade succeeds")
-        .0
-}
 
 async fn next_json(socket: &mut Socket) -> Value {
     loop {

@@ -235,3 +235,21 @@ pub fn alone(module: &str, test: &str) -> bool {
     );
     false
 }
+
+/// A test's WebSocket connection to the server.
+pub type Socket =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
+
+/// Opens the WebSocket of `game` (a creation reply: its `id` and `token`) on `app`.
+pub async fn connect(app: &TestApp, game: &Value) -> Socket {
+    let url = format!(
+        "{}/v1/games/{}/ws?token={}",
+        app.url.replace("http://", "ws://"),
+        game["id"].as_str().unwrap(),
+        game["token"].as_str().unwrap()
+    );
+    tokio_tungstenite::connect_async(url)
+        .await
+        .expect("the upgrade succeeds")
+        .0
+}
