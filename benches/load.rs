@@ -157,16 +157,21 @@ fn corridor_walk() -> Vec<Dir> {
     game.state().path.clone()
 }
 
-/// fsync latency of this machine's temporary directory: 4 KiB appended and `sync_data`ed,
-/// `n` times (what a commit of the SQLite WAL costs at least).
-fn fsync_latency(dir: &std::path::Path, n: usize) -> Histogram<u64> {
+/// fsync latency of this machine's temporary directory: 4 KiB appended and synced, `n` times
+/// (what a commit of the SQLite WAL costs at least), with `fdatasync` (`full` false) or with
+/// `fsync`, which also writes the inode and is what the bundled SQLite calls.
+fn fsync_latency(dir: &std::path::Path, n: usize, full: bool) -> Histogram<u64> {
     let mut file = std::fs::File::create(dir.join("fsync-probe")).unwrap();
     let page = [0x5au8; 4096];
     let mut h = Histogram::<u64>::new(3).unwrap();
     for _ in 0..n {
         let t = Instant::now();
         file.write_all(&page).unwrap();
-        file.sync_data().unwrap();
+        if full {
+            file.sync_all().unwrap();
+        } else {
+            file.sync_data().unwrap();
+        }
         h.record(t.elapsed().as_nanos() as u64).unwrap();
     }
     h
@@ -393,13 +398,15 @@ fn row(name: &str, run: &Run, ceiling: Option<&Run>) {
 fn main() {
     let o = options();
     let dir = tempfile::tempdir().unwrap();
-    let fsync = fsync_latency(dir.path(), 300);
-    println!(
-        "fsync latency (4 KiB append + fdatasync, 300 times): p50 {:.0} us, p99 {:.0} us, mean {:.0} us",
-        fsync.value_at_quantile(0.5) as f64 / 1000.0,
-        fsync.value_at_quantile(0.99) as f64 / 1000.0,
-        fsync.mean() / 1000.0
-    );
+    for (call, full) in [("fdatasync", false), ("fsync", true)] {
+        let h = fsync_latency(dir.path(), 300, full);
+        println!(
+            "fsync latency (4 KiB append + {call}, 300 times): p50 {:.0} us, p99 {:.0} us, mean {:.0} us",
+            h.value_at_quantile(0.5) as f64 / 1000.0,
+            h.value_at_quantile(0.99) as f64 / 1000.0,
+            h.mean() / 1000.0
+        );
+    }
     let walk = Arc::new(corridor_walk());
     // The server gets the machine's worker threads; the load generator runs on its own
     // single thread so that it cannot starve the server of more than one core.
