@@ -1,7 +1,7 @@
 //! The HTTP API against a real server: the protocol's rules, bad input, replay, restart.
 
 use crate::common::{TestApp, assert_problem};
-use lowerbound::game::engine::{Game, GameSpec};
+use lowerbound::game::engine::Game;
 use lowerbound::game::grid::{Cell, Polygon, parse_moves};
 use lowerbound::game::offline::verify_witness;
 use reqwest::Method;
@@ -346,12 +346,7 @@ async fn a_replay_reproduces_the_game_exactly() {
         .collect();
     let header = &lines[0];
     assert_eq!(header["schema"], 1);
-    let spec = GameSpec {
-        adversary: header["adversary"].as_str().unwrap().into(),
-        params: header["params"].clone(),
-        seed: header["seed"].as_u64().unwrap(),
-        max_steps: header["max_steps"].as_u64(),
-    };
+    let spec = crate::common::replay_spec(header);
     let (mut game, _) = Game::create(&spec).unwrap();
     for line in &lines[1..lines.len() - 1] {
         let moves = game.parse_moves(&line["moves"]).unwrap();

@@ -5,7 +5,7 @@
 
 use crate::common::TestApp;
 use futures_util::{SinkExt, StreamExt};
-use lowerbound::game::engine::{Game, GameSpec};
+use lowerbound::game::engine::Game;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use serde_json::{Value, json};
@@ -150,12 +150,7 @@ async fn assert_consistent(app: &TestApp, games: &[Value]) {
         let id = g["id"].as_str().unwrap();
         let mut lines = app.replay_lines(id).await.into_iter();
         let header = lines.next().unwrap();
-        let spec = GameSpec {
-            adversary: header["adversary"].as_str().unwrap().into(),
-            params: header["params"].clone(),
-            seed: header["seed"].as_u64().unwrap(),
-            max_steps: header["max_steps"].as_u64(),
-        };
+        let spec = crate::common::replay_spec(&header);
         let (mut game, _) = Game::create(&spec).unwrap();
         let mut seq = 0u64;
         for line in lines.filter(|l| l.get("moves").is_some()) {

@@ -253,3 +253,14 @@ pub async fn connect(app: &TestApp, game: &Value) -> Socket {
         .expect("the upgrade succeeds")
         .0
 }
+
+/// The game a replay's header line describes (its adversary, parameters, seed and step
+/// limit), to replay its moves with.
+pub fn replay_spec(header: &Value) -> lowerbound::game::engine::GameSpec {
+    lowerbound::game::engine::GameSpec {
+        adversary: header["adversary"].as_str().unwrap().into(),
+        params: header["params"].clone(),
+        seed: header["seed"].as_u64().unwrap(),
+        max_steps: header["max_steps"].as_u64(),
+    }
+}
