@@ -4,7 +4,8 @@
 //!
 //! Run: `cargo bench --bench load` (`-- --seconds S --connections C` to change the run;
 //! `--only TEXT` keeps the rows whose name holds TEXT, beside the ceiling, and `--durable` or
-//! `--no-sync` one of the two tables: for profiling one path alone).
+//! `--no-sync` one of the two tables: for profiling one path alone; `--synchronous normal`
+//! runs the table of WAL commits without fsync, which no default table shows).
 //! Prints this machine's fsync latency, then one table per durability setting. Figures and
 //! their reading are in BENCHMARKS.md.
 
@@ -47,8 +48,11 @@ struct Options {
     connections: usize,
     /// Only the rows whose name contains this (case-insensitive), and the ceiling; all if None.
     only: Option<String>,
-    /// Only the durable table (`--durable`) or only the one without durability (`--no-sync`).
-    sync: Option<&'static str>,
+    /// Only the table of one `synchronous` setting: `--durable` (full), `--no-sync` (off) or
+    /// `--synchronous full|normal|off`. `normal` is not among the default tables: in WAL mode
+    /// it commits without an fsync (acknowledged moves can be lost to a power cut), and shows
+    /// what the fsync itself costs beside the WAL writes.
+    sync: Option<String>,
 }
 
 fn options() -> Options {
@@ -74,8 +78,17 @@ fn options() -> Options {
                 o.only = Some(args[i + 1].to_lowercase());
                 i += 1;
             }
-            "--durable" => o.sync = Some("full"),
-            "--no-sync" => o.sync = Some("off"),
+            "--durable" => o.sync = Some("full".into()),
+            "--no-sync" => o.sync = Some("off".into()),
+            "--synchronous" => {
+                let value = args[i + 1].to_lowercase();
+                assert!(
+                    ["full", "normal", "off"].contains(&value.as_str()),
+                    "--synchronous takes full, normal or off"
+                );
+                o.sync = Some(value);
+                i += 1;
+            }
             // `cargo bench` passes `--bench`; other flags are criterion's and ignored here.
             _ => {}
         }
@@ -420,9 +433,14 @@ fn main() {
         .unwrap();
     for (label, sync) in [
         ("durable (synchronous=full)", "full"),
+        ("commits without fsync (synchronous=normal)", "normal"),
         ("durability off (synchronous=off)", "off"),
     ] {
-        if o.sync.is_some_and(|wanted| wanted != sync) {
+        let chosen = match &o.sync {
+            Some(wanted) => wanted == sync,
+            None => sync != "normal",
+        };
+        if !chosen {
             continue;
         }
         let url = format!(

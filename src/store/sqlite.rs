@@ -8,6 +8,18 @@
 //! through a channel). Each append still returns only after its own group committed, and a
 //! failing append fails alone. Everything else (creating games, reads, tournaments) goes
 //! through the sqlx pool.
+//!
+//! With `synchronous=full` (the default) the fsync that makes a group durable is not made
+//! inside its `COMMIT`: the writer commits without syncing (WAL mode, SQLite's `NORMAL`) and
+//! hands the committed group to a second thread, which `fdatasync`s the WAL file and only then
+//! acknowledges it. The writer meanwhile commits the next group, so the disk's wait overlaps
+//! the next group's work instead of stopping it, and one sync covers every group committed
+//! before it began. An acknowledged move is on disk exactly as before: its frames were written
+//! to the WAL before its `COMMIT` returned, and the sync that acknowledges it started after
+//! that. A checkpoint needs no help: at `NORMAL` SQLite syncs the WAL before it copies frames
+//! into the database and the database after, so frames it overwrites on restarting the WAL
+//! are already durable in the database. A failed sync stops the writer for good (every later
+//! append fails), since after a failed fsync the kernel no longer says what reached the disk.
 
 use super::{Ending, GameRecord, MoveRecord, StoreError, game_from_row, move_from_row};
 use sqlx::SqlitePool;
@@ -15,7 +27,7 @@ use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, S
 use std::borrow::Cow;
 use std::path::PathBuf;
 use std::str::FromStr;
-use std::sync::mpsc;
+use std::sync::{Arc, OnceLock, mpsc};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use tokio::sync::oneshot;
 
@@ -65,6 +77,41 @@ impl MoveRow {
             applied: mv.applied as i64,
             ending: ending.map(|e| (e.status.as_str(), e.result.to_string())),
         }
+    }
+}
+
+/// The call that makes the writer's commits durable when the flusher thread makes them so:
+/// an `fdatasync` of the WAL file (tests put a fake in its place).
+type SyncWal = Box<dyn FnMut() -> std::io::Result<()> + Send>;
+
+/// The thread that syncs committed groups to disk and only then acknowledges their appends.
+struct Flusher {
+    /// Groups committed (to the WAL, not yet synced), in commit order.
+    committed: mpsc::Sender<Vec<Append>>,
+    thread: std::thread::JoinHandle<()>,
+    /// Set once a sync fails: why the store takes no more moves.
+    failure: Arc<OnceLock<String>>,
+}
+
+impl Flusher {
+    fn start(sync: SyncWal) -> std::io::Result<Flusher> {
+        let (committed, queue) = mpsc::channel();
+        let failure = Arc::new(OnceLock::new());
+        let failed = Arc::clone(&failure);
+        let thread = std::thread::Builder::new()
+            .name("sqlite-flusher".into())
+            .spawn(move || flush_commits(sync, queue, &failed))?;
+        Ok(Flusher {
+            committed,
+            thread,
+            failure,
+        })
+    }
+
+    /// Lets the flusher sync and acknowledge what it holds, and waits until it has.
+    fn finish(self) {
+        drop(self.committed);
+        let _ = self.thread.join();
     }
 }
 
@@ -128,6 +175,12 @@ impl SqliteStore {
     /// `synchronous=off`, which trade the durability of acknowledged moves against a crash of
     /// the machine for speed (benchmarks use it to show what durability costs).
     pub async fn open(url: &str) -> Result<SqliteStore, StoreError> {
+        SqliteStore::open_with(url, None).await
+    }
+
+    /// [`SqliteStore::open`], with `sync` in place of the WAL file's `fdatasync` if given
+    /// (tests use it to hold a sync back, or to fail it).
+    async fn open_with(url: &str, sync: Option<SyncWal>) -> Result<SqliteStore, StoreError> {
         let (url, synchronous) = split_synchronous(url)?;
         let options = SqliteConnectOptions::from_str(&url)?
             .journal_mode(SqliteJournalMode::Wal)
@@ -154,14 +207,20 @@ impl SqliteStore {
             synchronous,
         };
         // Opened here, so that a file the writer cannot open fails `open`, not the first move.
-        let conn = tokio::task::spawn_blocking(move || open_writer(&writer))
+        let (conn, wal_sync) = tokio::task::spawn_blocking(move || open_writer(&writer, sync))
             .await
             .map_err(|e| StoreError::Corrupt(format!("the writer could not start: {e}")))??;
+        let not_started =
+            |e: std::io::Error| StoreError::Corrupt(format!("the writer could not start: {e}"));
+        let flusher = wal_sync
+            .map(Flusher::start)
+            .transpose()
+            .map_err(not_started)?;
         let (appends, queue) = mpsc::channel();
         std::thread::Builder::new()
             .name("sqlite-writer".into())
-            .spawn(move || write_appends(conn, queue))
-            .map_err(|e| StoreError::Corrupt(format!("the writer could not start: {e}")))?;
+            .spawn(move || write_appends(conn, queue, flusher))
+            .map_err(not_started)?;
         Ok(SqliteStore { pool, appends })
     }
 
@@ -273,8 +332,13 @@ fn mode_is_read_only(url: &str) -> bool {
 }
 
 /// The writer's connection, set up as the pool's are (WAL, fsync as asked, foreign keys,
-/// the same busy timeout).
-fn open_writer(o: &WriterOptions) -> Result<rusqlite::Connection, StoreError> {
+/// the same busy timeout), and the sync the flusher thread is to make if the writer leaves
+/// syncing to it: with `synchronous=full` on a WAL file (`sync` stands in for the WAL's
+/// `fdatasync` if given). Where the WAL file cannot be had, SQLite syncs inside each commit.
+fn open_writer(
+    o: &WriterOptions,
+    sync: Option<SyncWal>,
+) -> Result<(rusqlite::Connection, Option<SyncWal>), StoreError> {
     use rusqlite::OpenFlags;
     let access = if o.read_only {
         OpenFlags::SQLITE_OPEN_READ_ONLY
@@ -284,13 +348,7 @@ fn open_writer(o: &WriterOptions) -> Result<rusqlite::Connection, StoreError> {
     let flags = access | OpenFlags::SQLITE_OPEN_NO_MUTEX | OpenFlags::SQLITE_OPEN_URI;
     let conn = rusqlite::Connection::open_with_flags(&o.path, flags).map_err(write_error)?;
     conn.busy_timeout(BUSY_TIMEOUT).map_err(write_error)?;
-    let synchronous = match o.synchronous {
-        SqliteSynchronous::Off => "OFF",
-        SqliteSynchronous::Normal => "NORMAL",
-        SqliteSynchronous::Full => "FULL",
-        SqliteSynchronous::Extra => "EXTRA",
-    };
-    let mut pragmas = format!("PRAGMA synchronous = {synchronous}; PRAGMA foreign_keys = ON;");
+    let mut pragmas = String::from("PRAGMA foreign_keys = ON;");
     if !o.read_only {
         // The pool set WAL already (it is a property of the file); said again in case.
         pragmas.push_str(" PRAGMA journal_mode = WAL;");
@@ -306,7 +364,43 @@ fn open_writer(o: &WriterOptions) -> Result<rusqlite::Connection, StoreError> {
         ));
     }
     conn.execute_batch(&pragmas).map_err(write_error)?;
-    Ok(conn)
+    let wal_sync = if o.synchronous == SqliteSynchronous::Full && !o.read_only {
+        sync.or_else(|| wal_fdatasync(&conn))
+    } else {
+        None
+    };
+    let synchronous = match o.synchronous {
+        // The flusher thread syncs after the commit: the commit itself does not.
+        SqliteSynchronous::Full if wal_sync.is_some() => "NORMAL",
+        SqliteSynchronous::Off => "OFF",
+        SqliteSynchronous::Normal => "NORMAL",
+        SqliteSynchronous::Full => "FULL",
+        SqliteSynchronous::Extra => "EXTRA",
+    };
+    conn.execute_batch(&format!("PRAGMA synchronous = {synchronous};"))
+        .map_err(write_error)?;
+    Ok((conn, wal_sync))
+}
+
+/// `fdatasync` of the connection's WAL file, if the database is in WAL mode and the file is
+/// there to open (the pool's connections keep it, so it lives as long as the store). Syncing
+/// through another descriptor of the file is enough: the kernel flushes the file, not the
+/// descriptor's writes.
+fn wal_fdatasync(conn: &rusqlite::Connection) -> Option<SyncWal> {
+    let mode: String = conn
+        .query_row("PRAGMA journal_mode", [], |row| row.get(0))
+        .ok()?;
+    let path = conn.path().filter(|p| !p.is_empty())?;
+    if !mode.eq_ignore_ascii_case("wal") {
+        return None;
+    }
+    match std::fs::File::open(format!("{path}-wal")) {
+        Ok(wal) => Some(Box::new(move || wal.sync_data())),
+        Err(e) => {
+            tracing::warn!(error = %e, "no WAL file to sync beside {path}: SQLite syncs each commit");
+            None
+        }
+    }
 }
 
 /// The writer's prepared statements, made once for the connection's lifetime.
@@ -341,9 +435,14 @@ impl<'c> Statements<'c> {
 }
 
 /// The writer thread: takes every append queued so far (at most [`MAX_GROUP`]), commits them
-/// in one transaction, answers each, and repeats. Appends that arrive during a commit wait for
-/// the next one, so the group grows with the load and costs nothing extra when idle.
-fn write_appends(conn: rusqlite::Connection, queue: mpsc::Receiver<WriterJob>) {
+/// in one transaction, answers each (or has the flusher answer them once synced), and
+/// repeats. Appends that arrive during a commit wait for the next one, so the group grows with
+/// the load and costs nothing extra when idle.
+fn write_appends(
+    conn: rusqlite::Connection,
+    queue: mpsc::Receiver<WriterJob>,
+    mut flusher: Option<Flusher>,
+) {
     let mut statements = match Statements::prepare(&conn) {
         Ok(s) => Some(s),
         Err(e) => {
@@ -368,12 +467,28 @@ fn write_appends(conn: rusqlite::Connection, queue: mpsc::Receiver<WriterJob>) {
             }
         }
         if !group.is_empty() {
-            match statements.as_mut() {
-                Some(s) => commit_group(&conn, s, &mut group),
-                None => fail_all(group.drain(..), "the writer has no prepared statements"),
+            let failure = flusher.as_ref().and_then(|f| f.failure.get());
+            match (failure, statements.as_mut()) {
+                // After a failed sync nothing more is committed.
+                (Some(why), _) => fail_all(group.drain(..), why),
+                (None, None) => fail_all(group.drain(..), "the writer has no prepared statements"),
+                (None, Some(s)) => {
+                    let committed = commit_group(&conn, s, &mut group);
+                    match &flusher {
+                        Some(f) => {
+                            if let Err(mpsc::SendError(lost)) = f.committed.send(committed) {
+                                fail_all(lost.into_iter(), "the flusher thread stopped");
+                            }
+                        }
+                        None => acknowledge(committed),
+                    }
+                }
             }
         }
         if let Some(ack) = close.take() {
+            if let Some(f) = flusher.take() {
+                f.finish();
+            }
             drop(statements);
             drop(conn);
             let _ = ack.send(());
@@ -382,13 +497,19 @@ fn write_appends(conn: rusqlite::Connection, queue: mpsc::Receiver<WriterJob>) {
     }
 }
 
-/// Commits `group` in one transaction and answers every append. A failing append fails alone:
-/// SQLite undoes a failed statement by itself, and an append that also ends its game runs in a
-/// savepoint, so its move is undone too if the ending fails. Only an error that ends the whole
-/// transaction (the disk, not one row) fails the group.
-fn commit_group(conn: &rusqlite::Connection, s: &mut Statements<'_>, group: &mut Vec<Append>) {
+/// Commits `group` in one transaction and returns the committed appends, unanswered; answers
+/// the failed ones. A failing append fails alone: SQLite undoes a failed statement by itself,
+/// and an append that also ends its game runs in a savepoint, so its move is undone too if the
+/// ending fails. Only an error that ends the whole transaction (the disk, not one row) fails
+/// the group.
+fn commit_group(
+    conn: &rusqlite::Connection,
+    s: &mut Statements<'_>,
+    group: &mut Vec<Append>,
+) -> Vec<Append> {
     if let Err(e) = s.begin.execute([]) {
-        return fail_all(group.drain(..), &e.to_string());
+        fail_all(group.drain(..), &e.to_string());
+        return Vec::new();
     }
     let mut written = Vec::with_capacity(group.len());
     let mut appends = group.drain(..);
@@ -401,23 +522,56 @@ fn commit_group(conn: &rusqlite::Connection, s: &mut Statements<'_>, group: &mut
                 if conn.is_autocommit() {
                     // SQLite rolled the whole transaction back: nothing of this group stays.
                     let why = format!("the transaction was rolled back: {message}");
-                    return fail_all(written.into_iter().chain(appends), &why);
+                    fail_all(written.into_iter().chain(appends), &why);
+                    return Vec::new();
                 }
             }
         }
     }
     match s.commit.execute([]) {
-        Ok(_) => {
-            for append in written {
-                let _ = append.done.send(Ok(()));
-            }
-        }
+        Ok(_) => written,
         Err(e) => {
             if !conn.is_autocommit() {
                 let _ = s.rollback.execute([]);
             }
             fail_all(written.into_iter(), &e.to_string());
+            Vec::new()
         }
+    }
+}
+
+/// The flusher thread: takes every committed group queued so far, syncs the WAL once for all
+/// of them, then acknowledges them, and repeats. Groups committed during a sync wait for the
+/// next one, since that sync may not have covered their frames.
+fn flush_commits(
+    mut sync: SyncWal,
+    committed: mpsc::Receiver<Vec<Append>>,
+    failure: &OnceLock<String>,
+) {
+    while let Ok(mut appends) = committed.recv() {
+        while let Ok(more) = committed.try_recv() {
+            appends.extend(more);
+        }
+        if failure.get().is_none()
+            && let Err(e) = sync()
+        {
+            tracing::error!(error = %e, "fsync of the SQLite WAL failed: the store takes no more moves");
+            let _ = failure.set(format!(
+                "the disk did not confirm the commit (fsync of the WAL: {e}); the store takes \
+                 no more moves until the server restarts"
+            ));
+        }
+        match failure.get() {
+            Some(why) => fail_all(appends.into_iter(), why),
+            None => acknowledge(appends),
+        }
+    }
+}
+
+/// Answers every append: stored.
+fn acknowledge(appends: Vec<Append>) {
+    for append in appends {
+        let _ = append.done.send(Ok(()));
     }
 }
 
@@ -641,6 +795,139 @@ mod tests {
             out.push(t.await.unwrap().is_ok());
         }
         out
+    }
+
+    /// A store whose WAL sync is `sync`, in a fresh directory, with games `game0..game{n}`.
+    async fn store_syncing_with(sync: SyncWal, n: usize) -> (tempfile::TempDir, SqliteStore) {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}?mode=rwc", dir.path().join("g.db").display());
+        let store = SqliteStore::open_with(&url, Some(sync)).await.unwrap();
+        for i in 0..n {
+            store
+                .create_game(&record(&format!("game{i}")))
+                .await
+                .unwrap();
+        }
+        (dir, store)
+    }
+
+    #[test]
+    fn a_full_store_on_a_file_syncs_its_wal_after_the_commit() {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}?mode=rwc", dir.path().join("g.db").display());
+        let runtime = tokio::runtime::Runtime::new().unwrap();
+        let store = runtime.block_on(SqliteStore::open(&url)).unwrap();
+        // The writer found the WAL file: it commits at NORMAL and its flusher syncs the WAL.
+        let conn = rusqlite::Connection::open(dir.path().join("g.db")).unwrap();
+        let mode: String = conn
+            .query_row("PRAGMA journal_mode", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(mode, "wal");
+        let options = WriterOptions {
+            path: dir.path().join("g.db"),
+            read_only: false,
+            synchronous: SqliteSynchronous::Full,
+        };
+        let (writer, sync) = open_writer(&options, None).unwrap();
+        let level: i64 = writer
+            .query_row("PRAGMA synchronous", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(
+            level, 1,
+            "NORMAL: the commit leaves the sync to the flusher"
+        );
+        assert!(sync.is_some(), "the WAL file is there to sync");
+        let asked_normal = WriterOptions {
+            synchronous: SqliteSynchronous::Normal,
+            ..options
+        };
+        let (_, sync) = open_writer(&asked_normal, None).unwrap();
+        assert!(sync.is_none(), "normal asks for no sync at all");
+        runtime.block_on(store.close());
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn an_append_is_acknowledged_only_after_the_wal_sync_that_follows_its_commit() {
+        let (release, held) = mpsc::channel::<()>();
+        let syncs = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let counted = Arc::clone(&syncs);
+        let sync: SyncWal = Box::new(move || {
+            // Each sync waits for the test's word.
+            held.recv().map_err(std::io::Error::other)?;
+            counted.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            Ok(())
+        });
+        let (_dir, store) = store_syncing_with(sync, 3).await;
+        let pending: Vec<_> = (0..3)
+            .map(|i| {
+                let store = store.clone();
+                tokio::spawn(async move {
+                    store
+                        .append_move(&format!("game{i}"), &moves(0), None)
+                        .await
+                })
+            })
+            .collect();
+        // Committed, so readers see the moves, but not acknowledged: no sync has been made.
+        for i in 0..3 {
+            let id = format!("game{i}");
+            for _ in 0..200 {
+                if !store.load_game(&id).await.unwrap().unwrap().1.is_empty() {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+            assert_eq!(
+                store.load_game(&id).await.unwrap().unwrap().1.len(),
+                1,
+                "{id}"
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        assert!(
+            pending.iter().all(|p| !p.is_finished()),
+            "acknowledged before the sync"
+        );
+        assert_eq!(syncs.load(std::sync::atomic::Ordering::SeqCst), 0);
+        // Enough words for every sync the three groups can take; each append then completes.
+        for _ in 0..3 {
+            release.send(()).unwrap();
+        }
+        for p in pending {
+            p.await.unwrap().unwrap();
+        }
+        let made = syncs.load(std::sync::atomic::Ordering::SeqCst);
+        assert!((1..=3).contains(&made), "{made} syncs for three appends");
+        drop(release);
+        store.close().await;
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_failed_wal_sync_fails_its_appends_and_the_store_commits_nothing_after_it() {
+        let sync: SyncWal = Box::new(|| Err(std::io::Error::other("the disk went away")));
+        let (_dir, store) = store_syncing_with(sync, 2).await;
+        let first = store
+            .append_move("game0", &moves(0), None)
+            .await
+            .unwrap_err();
+        assert!(first.to_string().contains("the disk went away"), "{first}");
+        let later = store
+            .append_move("game1", &moves(0), None)
+            .await
+            .unwrap_err();
+        assert!(later.to_string().contains("no more moves"), "{later}");
+        // The first was committed before its sync failed; the later one never was.
+        assert_eq!(store.load_game("game0").await.unwrap().unwrap().1.len(), 1);
+        assert!(
+            store
+                .load_game("game1")
+                .await
+                .unwrap()
+                .unwrap()
+                .1
+                .is_empty()
+        );
+        store.close().await;
     }
 
     #[test]
