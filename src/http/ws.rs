@@ -15,6 +15,9 @@ use serde_json::{Value, json};
 /// its envelope fits easily).
 pub const MAX_WS_MESSAGE_BYTES: usize = 16 * 1024;
 
+/// The most bytes one read from a socket takes in (see the upgrade below for why not more).
+const WS_READ_BUFFER_BYTES: usize = 8 * 1024;
+
 /// The query of the WebSocket route.
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
 pub struct SocketQuery {
@@ -67,6 +70,11 @@ pub(super) async fn game_socket(
     Ok(upgrade
         .max_message_size(MAX_WS_MESSAGE_BYTES)
         .max_frame_size(MAX_WS_MESSAGE_BYTES)
+        // The frame reader zero-fills this much of its buffer before every socket read; at
+        // the default 128 KiB that memset was 7 % of the socket tasks' time. Move frames are
+        // small (a whole batch of moves is a few KiB) and a longer frame still arrives over
+        // several reads.
+        .read_buffer_size(WS_READ_BUFFER_BYTES)
         .on_upgrade(move |socket| {
             let tracker = state.sockets.clone();
             tracker.track_future(serve_socket(state, id, token, socket))
