@@ -812,7 +812,7 @@ mod tests {
     }
 
     #[test]
-    fn a_full_store_on_a_file_syncs_its_wal_after_the_commit() {
+    fn a_full_store_on_a_file_commits_at_normal_and_leaves_the_sync_to_the_flusher() {
         let dir = tempfile::tempdir().unwrap();
         let url = format!("sqlite://{}?mode=rwc", dir.path().join("g.db").display());
         let runtime = tokio::runtime::Runtime::new().unwrap();
