@@ -624,7 +624,9 @@ impl Solver {
         }
         let mut refutation = None;
         let child = |&(f, d): &(u32, i32), c: &Cancel<'_>| {
-            self.adversary(free, visited | bit(f), known, f, s + d, depth + 1, c)
+            // Saturating: `robot_wins_at` searches at depth u32::MAX, below every split.
+            let below = depth.saturating_add(1);
+            self.adversary(free, visited | bit(f), known, f, s + d, below, c)
         };
         let outcome = if depth < self.parallel_depth && moves.len() > 1 {
             // Young brothers wait: the first (most promising) move alone, the others in
