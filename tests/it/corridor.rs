@@ -52,7 +52,7 @@ impl Outcome {
         self.game
             .decisions()
             .iter()
-            .map(|d| d.code.as_str())
+            .map(|d| d.code.as_ref())
             .collect()
     }
 }

@@ -287,8 +287,8 @@ fn a_first_move_south_plays_the_mirrored_table() {
                     .find(|w| w.ends_with(" cells"))
                     .map(String::from)
             };
-            assert_eq!(cells(&a.detail), cells(&b.detail));
-            assert!(cells(&a.detail).is_some(), "{a:?}");
+            assert_eq!(cells(&a.detail.to_string()), cells(&b.detail.to_string()));
+            assert!(cells(&a.detail.to_string()).is_some(), "{a:?}");
         }
     }
 }

@@ -134,14 +134,19 @@ fn every_strategy_is_held_to_9_8_with_exact_certificates() {
             assert_eq!(r.decisions.len() as u64, blocks, "{name}");
             for (k, d) in r.decisions.iter().enumerate() {
                 assert!(
-                    ["simple.iv", "simple.v", "simple.vii"].contains(&d.code.as_str()),
+                    ["simple.iv", "simple.v", "simple.vii"].contains(&d.code.as_ref()),
                     "{d:?}"
                 );
                 assert!(
-                    d.detail.starts_with(&format!("block {} at [", k + 1)),
+                    d.detail
+                        .to_string()
+                        .starts_with(&format!("block {} at [", k + 1)),
                     "{d:?}"
                 );
-                assert!(d.detail.ends_with("moves in the block"), "{d:?}");
+                assert!(
+                    d.detail.to_string().ends_with("moves in the block"),
+                    "{d:?}"
+                );
             }
             let (p, _) = Polygon::from_rows(
                 &r.polygon
@@ -156,7 +161,7 @@ fn every_strategy_is_held_to_9_8_with_exact_certificates() {
             let sum: u64 = r
                 .decisions
                 .iter()
-                .map(|d| match d.code.as_str() {
+                .map(|d| match d.code.as_ref() {
                     "simple.iv" => 6,
                     "simple.v" => 10,
                     _ => 16,
@@ -177,7 +182,10 @@ fn dfs_follows_the_wall_into_c16_and_a_first_move_south_mirrors() {
     );
     // The first block's exit is C16's x at (row 2, col 4): [4, -2].
     assert!(
-        r.decisions[1].detail.starts_with("block 2 at [4, -2], "),
+        r.decisions[1]
+            .detail
+            .to_string()
+            .starts_with("block 2 at [4, -2], "),
         "{:?}",
         r.decisions
     );

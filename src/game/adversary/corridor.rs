@@ -309,7 +309,8 @@ impl Corridor {
                 c = hi - lo + 1,
                 bw = lo - 1,
                 be = hi + 1,
-            ),
+            )
+            .into(),
         }
     }
 
@@ -345,7 +346,8 @@ impl Corridor {
                 beyond = frame.global(f + 2, 0),
                 n = frame.global(f + 1, 1),
                 s = frame.global(f + 1, -1),
-            ),
+            )
+            .into(),
         }
     }
 
@@ -382,7 +384,8 @@ impl Corridor {
                  corridor runs from {w} to b = {b}; {ends}. The polygon is a tree of {cells} \
                  cells.",
                 w = frame.global(frame.west - 1, 0),
-            ),
+            )
+            .into(),
         }
     }
 
@@ -411,7 +414,8 @@ impl Corridor {
                 beyond = frame.global(frame.west - 2, 0),
                 other = SIDE_NAMES[1 - loop_side],
                 tip = frame.path_cell(1 - loop_side, dead_len),
-            ),
+            )
+            .into(),
         }
     }
 }

@@ -18,8 +18,9 @@ pub mod decisions;
 pub mod table;
 pub mod tree;
 
-use crate::game::grid::{Cell, CellBits, Decision, GridAdversary, RobotState};
+use crate::game::grid::{Cell, CellBits, Decision, Detail, GridAdversary, RobotState};
 use crate::game::{Bound, Claim};
+use std::borrow::Cow;
 use tree::{BlockTree, Case, Local, to_global, to_local, tree_9_8};
 
 /// The adversary id.
@@ -164,7 +165,7 @@ impl Simple {
         })
     }
 
-    fn commit(&mut self, case: &Case, step: u64, decisions: &mut Vec<Decision>) {
+    fn commit(&mut self, case: &'static Case, step: u64, decisions: &mut Vec<Decision>) {
         let open = self.open.take().expect("committing needs an open block");
         let mirrored = open
             .mirrored
@@ -178,14 +179,13 @@ impl Simple {
         );
         decisions.push(Decision {
             step,
-            code: format!("simple.{}", case.code),
-            detail: format!(
-                "block {} at {}, {}, {} moves in the block",
-                open.index + 1,
-                open.start,
-                if mirrored { "mirrored" } else { "not mirrored" },
-                open.moves,
-            ),
+            code: Cow::Borrowed(&case.decision_code),
+            detail: Detail::Block {
+                number: open.index + 1,
+                start: open.start,
+                mirrored,
+                moves: open.moves,
+            },
         });
         let index = open.index + 1;
         if index < self.blocks {

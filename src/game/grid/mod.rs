@@ -27,6 +27,7 @@ use crate::game::adversary::map::MapAdversary;
 use crate::game::adversary::simple::Simple;
 use serde::{Deserialize, Serialize};
 use std::any::Any;
+use std::borrow::Cow;
 use std::fmt;
 
 /// A reason the adversary gives for what it built, pointing to a construction step of the spec.
@@ -35,9 +36,117 @@ pub struct Decision {
     /// The step count at which the decision was taken (0 = before the first move).
     pub step: u64,
     /// A stable code such as `corridor.case1`, named in the adversary's spec.
-    pub code: String,
+    pub code: Cow<'static, str>,
     /// A sentence for people: what was decided, where, and why.
-    pub detail: String,
+    pub detail: Detail,
+}
+
+/// The sentence of a [`Decision`]. It serialises as that sentence (a JSON string) whatever
+/// the variant; the variants only say when it is written out.
+///
+/// The simple-polygon adversary commits a block every 18 moves or so, and writing its sentence
+/// then was a fifth of the engine's work per move, though most games never show it: its
+/// [`Detail::Block`] keeps the parts and writes the sentence when it is read.
+#[derive(Clone, Debug, Eq)]
+pub enum Detail {
+    /// The sentence, written.
+    Text(String),
+    /// "block `number` at `start`, mirrored or not, `moves` moves in the block": a block of a
+    /// block adversary committed.
+    Block {
+        /// The block's 1-based number.
+        number: u64,
+        /// Its start cell.
+        start: Cell,
+        /// Whether the block is the tree's shape mirrored on the diagonal.
+        mirrored: bool,
+        /// The robot's moves inside the block until the commit.
+        moves: u64,
+    },
+}
+
+impl Detail {
+    /// Whether the sentence holds `pattern`.
+    pub fn contains(&self, pattern: &str) -> bool {
+        match self {
+            Detail::Text(text) => text.contains(pattern),
+            block => block.to_string().contains(pattern),
+        }
+    }
+}
+
+impl fmt::Display for Detail {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Detail::Text(text) => f.write_str(text),
+            Detail::Block {
+                number,
+                start,
+                mirrored,
+                moves,
+            } => write!(
+                f,
+                "block {number} at {start}, {}, {moves} moves in the block",
+                if *mirrored {
+                    "mirrored"
+                } else {
+                    "not mirrored"
+                }
+            ),
+        }
+    }
+}
+
+/// Two details are equal when their sentences are (a deserialised `Text` equals the `Block`
+/// it was written from).
+impl PartialEq for Detail {
+    fn eq(&self, other: &Detail) -> bool {
+        match (self, other) {
+            (Detail::Text(a), Detail::Text(b)) => a == b,
+            (
+                Detail::Block {
+                    number,
+                    start,
+                    mirrored,
+                    moves,
+                },
+                Detail::Block {
+                    number: n,
+                    start: s,
+                    mirrored: m,
+                    moves: v,
+                },
+            ) => (number, start, mirrored, moves) == (n, s, m, v),
+            _ => self.to_string() == other.to_string(),
+        }
+    }
+}
+
+impl PartialEq<&str> for Detail {
+    fn eq(&self, sentence: &&str) -> bool {
+        match self {
+            Detail::Text(text) => text == sentence,
+            block => block.to_string().as_str() == *sentence,
+        }
+    }
+}
+
+impl From<String> for Detail {
+    fn from(text: String) -> Detail {
+        Detail::Text(text)
+    }
+}
+
+impl Serialize for Detail {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for Detail {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Detail, D::Error> {
+        String::deserialize(deserializer).map(Detail::Text)
+    }
 }
 
 /// One revealed cell as the protocol shows it.

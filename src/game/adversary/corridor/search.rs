@@ -251,7 +251,7 @@ fn score_decided(game: &GridGame, twin: &Corridor) -> (Score, String) {
         .last()
         .expect("a decided corridor has logged its decision")
         .code
-        .clone();
+        .to_string();
     (
         Score {
             steps: game.state().steps,

@@ -191,7 +191,8 @@ impl GridAdversary for SearchBlocks {
                     Some(_) => "the exit was visited before the commit: the staircase ends".into(),
                     None => "no exit: the staircase ends".into(),
                 }
-            ),
+            )
+            .into(),
         });
         if let (Some(x), true) = (exit, chains)
             && open.index + 1 < self.blocks

@@ -119,6 +119,8 @@ pub enum Trigger {
 pub struct Case {
     /// The decision code's suffix (`iv` gives `simple.iv`).
     pub code: String,
+    /// The whole decision code (`simple.iv`), written once for every commit of the case.
+    pub decision_code: String,
     /// When it fires.
     pub trigger: Trigger,
     /// Index into [`BlockTree::shapes`].
@@ -230,6 +232,7 @@ impl BlockTree {
             .into_iter()
             .map(|(code, trigger, poly)| {
                 Ok(Case {
+                    decision_code: format!("simple.{code}"),
                     code,
                     trigger,
                     shape: find(&poly)?,
