@@ -189,6 +189,16 @@ fn claim_sql(skip_locked: bool) -> String {
     )
 }
 
+/// An update of one tournament game that applies only while `$3` (an instance) holds its
+/// claim: `$1` the tournament, `$2` the game's index; `set` binds from `$4` on. Built from
+/// constants only.
+fn held_claim_update(set: &str) -> String {
+    format!(
+        "UPDATE tournament_games SET {set}
+         WHERE tournament_id = $1 AND idx = $2 AND status = 'playing' AND claimed_by = $3"
+    )
+}
+
 fn unix_secs() -> i64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -439,14 +449,11 @@ impl Store {
         game_id: &str,
     ) -> Result<bool, StoreError> {
         with_pool!(self, pool => {
-            let n = sqlx::query(
-                "UPDATE tournament_games SET game_id = $1
-                 WHERE tournament_id = $2 AND idx = $3 AND status = 'playing' AND claimed_by = $4",
-            )
-            .bind(game_id)
+            let n = sqlx::query(sqlx::AssertSqlSafe(held_claim_update("game_id = $4")))
             .bind(id)
             .bind(idx as i64)
             .bind(instance)
+            .bind(game_id)
             .execute(pool)
             .await?
             .rows_affected();
@@ -465,14 +472,11 @@ impl Store {
         now_ms: i64,
     ) -> Result<bool, StoreError> {
         with_pool!(self, pool => {
-            let n = sqlx::query(
-                "UPDATE tournament_games SET claimed_at = $1
-                 WHERE tournament_id = $2 AND idx = $3 AND status = 'playing' AND claimed_by = $4",
-            )
-            .bind(now_ms)
+            let n = sqlx::query(sqlx::AssertSqlSafe(held_claim_update("claimed_at = $4")))
             .bind(id)
             .bind(idx as i64)
             .bind(instance)
+            .bind(now_ms)
             .execute(pool)
             .await?
             .rows_affected();
@@ -493,15 +497,14 @@ impl Store {
         reason: Option<&str>,
     ) -> Result<bool, StoreError> {
         with_pool!(self, pool => {
-            let n = sqlx::query(
-                "UPDATE tournament_games SET status = $1, reason = $2
-                 WHERE tournament_id = $3 AND idx = $4 AND status = 'playing' AND claimed_by = $5",
-            )
-            .bind(status)
-            .bind(reason)
+            let n = sqlx::query(sqlx::AssertSqlSafe(held_claim_update(
+                "status = $4, reason = $5",
+            )))
             .bind(id)
             .bind(idx as i64)
             .bind(instance)
+            .bind(status)
+            .bind(reason)
             .execute(pool)
             .await?
             .rows_affected();
