@@ -141,6 +141,19 @@ fn the_4x5_strategy_passes_the_walk_check_at_exactly_9_8() {
 }
 
 #[test]
+fn the_strategy_of_an_unsolved_solver_searches_every_answer_itself() {
+    // Without `solve` first the memo answers nothing, so the strategy's replay searches each
+    // robot node to the end, at the depth below every parallel split (it once overflowed
+    // there). Its table is as good as the one from a solved memo.
+    let solver = Solver::new(Problem::new(4, 5, 9, 8, true).unwrap(), 64 << 20, false);
+    let table = solver.strategy().expect("the adversary wins at 9/8");
+    let check = check_table(&table);
+    assert_eq!((check.missing, check.bad_answers), (0, 0), "{check:?}");
+    assert!(check.violations.is_empty(), "{:?}", check.violations);
+    assert_eq!(check.minimum, Some(Ratio::new(9, 8)));
+}
+
+#[test]
 fn the_checked_in_table_certifies_9_8_and_the_registry_says_so() {
     let info = adversary::find("grid/simple-search@1").unwrap();
     assert_eq!(info.bound.value, "9/8");
