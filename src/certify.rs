@@ -293,7 +293,7 @@ pub fn certify_tree(tree: &'static BlockTree, report: &mut CertifyReport) {
              simple: {}, exit {:?} valid: {}",
             shape.name,
             shape.title,
-            case.code,
+            case.code(),
             shape.cells.len(),
             p.is_simple(),
             shape.exit,
@@ -302,7 +302,7 @@ pub fn certify_tree(tree: &'static BlockTree, report: &mut CertifyReport) {
         if !ok {
             fail(
                 report,
-                format!("block {} of case {} is not valid", shape.name, case.code),
+                format!("block {} of case {} is not valid", shape.name, case.code()),
             );
         }
     }
@@ -354,12 +354,12 @@ pub fn certify_tree(tree: &'static BlockTree, report: &mut CertifyReport) {
         let (Some(opt), Some(completion)) = (opt, completion) else {
             fail(
                 report,
-                format!("case {}: no exact OPT or completion", case.code),
+                format!("case {}: no exact OPT or completion", case.code()),
             );
             continue;
         };
         report.cases.push(CaseRow {
-            code: case.code.clone(),
+            code: case.code().to_string(),
             reached: imax,
             from,
             deviation: dev,
@@ -447,8 +447,7 @@ fn enumerate_walks(tree: &'static BlockTree, report: &mut CertifyReport) -> Walk
             };
             out.commits += 1;
             let mirrored = next[0] == Dir::S;
-            let code = decision.code.trim_start_matches("simple.");
-            let Some(case) = tree.cases.iter().find(|c| c.code == code) else {
+            let Some(case) = tree.cases.iter().find(|c| c.decision_code == decision.code) else {
                 report
                     .failures
                     .push(format!("unknown decision {}", decision.code));
@@ -464,6 +463,7 @@ fn enumerate_walks(tree: &'static BlockTree, report: &mut CertifyReport) -> Walk
                     if r.free { "free" } else { "blocked" }
                 ));
             }
+            let code = case.code();
             let opt = match opts.iter().find(|o| o.0 == code && o.1 == mirrored) {
                 Some(o) => o.2,
                 None => {

@@ -117,14 +117,23 @@ pub enum Trigger {
 /// One row of the table: a trigger and the block committed when it fires.
 #[derive(Clone, Debug)]
 pub struct Case {
-    /// The decision code's suffix (`iv` gives `simple.iv`).
-    pub code: String,
-    /// The whole decision code (`simple.iv`), written once for every commit of the case.
+    /// The decision code its commits log (`simple.iv` for the tree's case `iv`), written once
+    /// for all of them.
     pub decision_code: String,
     /// When it fires.
     pub trigger: Trigger,
     /// Index into [`BlockTree::shapes`].
     pub shape: usize,
+}
+
+/// What every simple-adversary decision code starts with.
+const DECISION_PREFIX: &str = "simple.";
+
+impl Case {
+    /// The case's name in the tree (`iv` for `simple.iv`).
+    pub fn code(&self) -> &str {
+        &self.decision_code[DECISION_PREFIX.len()..]
+    }
 }
 
 /// A script adversary for one block (spec, "The block game").
@@ -232,8 +241,7 @@ impl BlockTree {
             .into_iter()
             .map(|(code, trigger, poly)| {
                 Ok(Case {
-                    decision_code: format!("simple.{code}"),
-                    code,
+                    decision_code: format!("{DECISION_PREFIX}{code}"),
                     trigger,
                     shape: find(&poly)?,
                 })
@@ -370,7 +378,7 @@ mod tests {
         assert_eq!(t.reveal_shape().cells.len(), 16);
         assert_eq!(t.shape(t.deviation(1).unwrap()).cells.len(), 6);
         assert_eq!(t.shape(t.deviation(2).unwrap()).cells.len(), 10);
-        assert_eq!(t.arrival().unwrap().code, "vii");
+        assert_eq!(t.arrival().unwrap().code(), "vii");
         for s in &t.shapes {
             assert!(s.is_valid_exit(s.exit), "{}", s.name);
         }
