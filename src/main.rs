@@ -178,7 +178,11 @@ async fn tournament_plot(server: &str, id: &str) -> Result<String, String> {
         "{}/v1/tournaments/{id}/plot.svg",
         server.trim_end_matches('/')
     );
-    let res = reqwest::get(&url).await.map_err(|e| format!("HTTP: {e}"))?;
+    let res = lowerbound_client::http_client()
+        .get(&url)
+        .send()
+        .await
+        .map_err(|e| format!("HTTP: {e}"))?;
     let status = res.status().as_u16();
     let text = res.text().await.map_err(|e| format!("HTTP: {e}"))?;
     if status >= 300 {

@@ -98,7 +98,7 @@ async fn run_spec(path: &PathBuf, server: &str) -> Result<(), String> {
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let spec: Value =
         serde_json::from_str(&text).map_err(|e| format!("{} is not JSON: {e}", path.display()))?;
-    let http = reqwest::Client::new();
+    let http = lowerbound_client::http_client();
     let base = server.trim_end_matches('/');
     let created = request(
         &http,
@@ -149,7 +149,7 @@ async fn run_spec(path: &PathBuf, server: &str) -> Result<(), String> {
 async fn cancel(id: &str, token: &str, server: &str) -> Result<(), String> {
     let base = server.trim_end_matches('/');
     authorised_request(
-        &reqwest::Client::new(),
+        &lowerbound_client::http_client(),
         reqwest::Method::POST,
         &format!("{base}/v1/tournaments/{id}/cancel"),
         None,
@@ -160,7 +160,7 @@ async fn cancel(id: &str, token: &str, server: &str) -> Result<(), String> {
 }
 
 async fn show(id: &str, server: &str) -> Result<(), String> {
-    let http = reqwest::Client::new();
+    let http = lowerbound_client::http_client();
     let base = server.trim_end_matches('/');
     let t = request(
         &http,

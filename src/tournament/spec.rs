@@ -83,7 +83,8 @@ pub enum EntrantKind {
     Pull,
     /// The server posts each observation to `url` and reads `{"seq": S, "moves": M}` back.
     Webhook {
-        /// Where to post: an `http://` URL.
+        /// Where to post: an `http://` or `https://` URL (see the API guide for the
+        /// certificates an `https://` endpoint may show).
         url: String,
     },
 }
@@ -261,20 +262,17 @@ impl TournamentSpec {
     }
 }
 
-/// A webhook URL must be absolute `http://` with a host. `https://` is refused: this build
-/// of the server has no TLS client (put a plain-HTTP endpoint, or a local proxy, in front).
+/// A webhook URL must be absolute `http://` or `https://` with a host. An `https://`
+/// endpoint's certificate is checked against the server's platform store (on Linux the
+/// system bundle, or the PEM file `SSL_CERT_FILE` names).
 fn check_webhook_url(url: &str) -> Result<(), String> {
     let parsed =
         reqwest::Url::parse(url).map_err(|e| format!("`url` {url:?} is not a URL: {e}"))?;
     match parsed.scheme() {
-        "http" if parsed.host().is_some() => Ok(()),
-        "http" => Err(format!("`url` {url:?} has no host")),
-        "https" => Err(format!(
-            "`url` {url:?}: https webhooks are not supported by this server (no TLS client); \
-             use an http:// URL"
-        )),
+        "http" | "https" if parsed.host().is_some() => Ok(()),
+        "http" | "https" => Err(format!("`url` {url:?} has no host")),
         other => Err(format!(
-            "`url` {url:?} has scheme {other:?}; an http:// URL is accepted"
+            "`url` {url:?} has scheme {other:?}; an http:// or https:// URL is accepted"
         )),
     }
 }
@@ -328,9 +326,10 @@ mod tests {
         let hook =
             |url: &str| json!([{"name": "w", "version": "1", "kind": "webhook", "url": url}]);
         assert!(spec(base(hook("http://127.0.0.1:9/play"), cell.clone())).is_ok());
+        assert!(spec(base(hook("https://example.invalid/play"), cell.clone())).is_ok());
         for (url, says) in [
-            ("ftp://x/y", "scheme"),
-            ("https://example.invalid/", "https"),
+            ("ftp://x/y", "an http:// or https:// URL is accepted"),
+            ("https://", "not a URL"),
             ("not a url", "not a URL"),
         ] {
             let err = spec(base(hook(url), cell.clone())).unwrap_err();

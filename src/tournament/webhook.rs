@@ -92,7 +92,7 @@ impl WebhookCaller {
     /// A caller with its own connection pool.
     pub fn new() -> WebhookCaller {
         WebhookCaller {
-            http: reqwest::Client::new(),
+            http: lowerbound_client::http_client(),
         }
     }
 
@@ -147,7 +147,12 @@ impl WebhookCaller {
                 .json(request)
                 .send()
                 .await
-                .map_err(|e| format!("could not be reached ({e})"))?;
+                .map_err(|e| {
+                    format!(
+                        "could not be reached ({})",
+                        lowerbound_client::with_causes(&e)
+                    )
+                })?;
             let status = res.status();
             if !status.is_success() {
                 return Err(format!("answered HTTP {status}"));

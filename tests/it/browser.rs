@@ -172,7 +172,9 @@ impl Browser {
             .and_then(|rest| rest.split('/').next())
             .expect("a ws:// endpoint")
             .to_string();
-        let targets: Value = reqwest::get(format!("http://{http}/json/list"))
+        let targets: Value = lowerbound_client::http_client()
+            .get(format!("http://{http}/json/list"))
+            .send()
             .await
             .unwrap()
             .json()

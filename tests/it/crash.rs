@@ -132,7 +132,7 @@ async fn a_killed_server_loses_no_acknowledged_move_and_finishes_every_game_alik
     let total: usize = plans.iter().map(|p| p.requests.len()).sum();
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("crash.db");
-    let http = reqwest::Client::new();
+    let http = lowerbound_client::http_client();
     let (mut server, url) = start_server(&db).await;
     let mut games = Vec::new();
     for p in &plans {

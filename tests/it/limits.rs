@@ -337,5 +337,11 @@ async fn graceful_shutdown_still_closes_sockets_with_1001_under_the_new_accept_l
         .await
         .expect("the server stopped")
         .unwrap();
-    assert!(reqwest::get(format!("{url}/v1/adversaries")).await.is_err());
+    assert!(
+        lowerbound_client::http_client()
+            .get(format!("{url}/v1/adversaries"))
+            .send()
+            .await
+            .is_err()
+    );
 }

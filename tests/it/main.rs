@@ -27,6 +27,7 @@ mod python_client;
 mod search;
 mod simple;
 mod store;
+mod tls;
 mod tokens;
 mod tournament;
 mod ws;

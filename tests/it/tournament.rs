@@ -69,7 +69,7 @@ fn assert_sorted(board: &Value) {
     }
 }
 
-fn entrant(name: &str, strategy: &str) -> Value {
+pub(crate) fn entrant(name: &str, strategy: &str) -> Value {
     json!({"name": name, "version": "1", "kind": "house", "strategy": strategy})
 }
 
@@ -350,7 +350,7 @@ async fn a_restart_in_the_middle_ends_with_the_same_leaderboard() {
 }
 
 /// Serves `router` on a free loopback port and returns its base URL.
-async fn serve(router: axum::Router) -> String {
+pub(crate) async fn serve(router: axum::Router) -> String {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let url = format!("http://{}", listener.local_addr().unwrap());
     tokio::spawn(async move {
@@ -362,18 +362,18 @@ async fn serve(router: axum::Router) -> String {
 /// A webhook entrant: DFS per game, each `seq` answered once and the same answer given again
 /// to a retry, as the protocol asks of a webhook.
 #[derive(Default)]
-struct DfsHook {
+pub(crate) struct DfsHook {
     strategies: HashMap<String, Box<dyn JsonStrategy>>,
     answers: HashMap<(String, u64), Value>,
     asked: HashMap<(String, u64), u32>,
 }
 
-type SharedHook = Arc<Mutex<DfsHook>>;
+pub(crate) type SharedHook = Arc<Mutex<DfsHook>>;
 
 /// Fails the first request for every seq = 1 (mod 3) with a 500, and answers the first
 /// request for every seq = 2 (mod 5) only after the server's timeout: both are retried, and
 /// a retry must not apply the moves twice.
-async fn flaky_dfs(State(hook): State<SharedHook>, Json(req): Json<Value>) -> Response {
+pub(crate) async fn flaky_dfs(State(hook): State<SharedHook>, Json(req): Json<Value>) -> Response {
     let game = req["game"].as_str().unwrap().to_string();
     let seq = req["seq"].as_u64().unwrap();
     let (asked, moves) = {
@@ -414,7 +414,7 @@ async fn tournament_games(app: &TestApp, id: &str) -> Vec<Value> {
     g["games"].as_array().unwrap().clone()
 }
 
-fn row<'a>(board: &'a Value, entrant: &str) -> &'a Value {
+pub(crate) fn row<'a>(board: &'a Value, entrant: &str) -> &'a Value {
     board["rows"]
         .as_array()
         .unwrap()

@@ -198,16 +198,18 @@ async fn frames_sent_without_waiting_are_answered_in_order_and_stored() {
     );
     assert_eq!(replies[3]["observation"]["position"], json!([4, 0]));
     // Every acknowledged request is in the replay, once and in order.
-    let replay = reqwest::get(format!(
-        "{}/v1/games/{}/replay",
-        app.url,
-        game["id"].as_str().unwrap()
-    ))
-    .await
-    .unwrap()
-    .text()
-    .await
-    .unwrap();
+    let replay = lowerbound_client::http_client()
+        .get(format!(
+            "{}/v1/games/{}/replay",
+            app.url,
+            game["id"].as_str().unwrap()
+        ))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
     let seqs: Vec<u64> = replay
         .lines()
         .skip(1)

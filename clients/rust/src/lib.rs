@@ -31,7 +31,7 @@ use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
 #[derive(Debug, thiserror::Error)]
 pub enum ClientError {
     /// The HTTP request failed or its answer was not JSON.
-    #[error("HTTP: {0}")]
+    #[error("HTTP: {}", with_causes(.0))]
     Http(#[from] reqwest::Error),
     /// The WebSocket failed.
     #[error("WebSocket: {0}")]
@@ -109,12 +109,71 @@ fn retry_after(res: &reqwest::Response) -> Option<std::time::Duration> {
     Some(std::time::Duration::from_secs(seconds.min(10)))
 }
 
+/// `error` followed by its causes, `error: cause: cause`. A failed request's own message
+/// names only its URL; why it failed (a refused connection, a certificate not trusted) is in
+/// the causes. A cause whose message its parent already holds is left out.
+pub fn with_causes(error: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(c) = cause {
+        let message = c.to_string();
+        if !text.contains(&message) {
+            text.push_str(": ");
+            text.push_str(&message);
+        }
+        cause = c.source();
+    }
+    text
+}
+
+/// The TLS crypto provider of every client here (rustls over ring), installed as the
+/// process's default the first time it is asked for, unless one was installed before; the
+/// process's default is returned either way.
+pub fn tls_provider() -> std::sync::Arc<rustls::crypto::CryptoProvider> {
+    static PROVIDER: std::sync::Once = std::sync::Once::new();
+    PROVIDER.call_once(|| {
+        // rustls deprecates ring's provider for its lack of post-quantum key exchange; its
+        // classical suites (X25519, P-256, AES-GCM, ChaCha20) are sound, and the provider
+        // rustls prefers, aws-lc-rs, is a C build several times larger on every profile.
+        // `install_default` is refused only when a provider is installed already, which then
+        // serves as well.
+        #[allow(deprecated)]
+        let _ = rustls::crypto::ring::default_provider().install_default();
+    });
+    rustls::crypto::CryptoProvider::get_default()
+        .expect("a crypto provider is installed")
+        .clone()
+}
+
+/// A `reqwest` client builder that speaks `https://` as well as `http://`: TLS by rustls with
+/// [`tls_provider`], certificates checked against the platform's store (on Linux the system
+/// bundle, or the PEM file `SSL_CERT_FILE` names). Every HTTP client of this crate and of the
+/// server is built from it; a bare `reqwest::Client::new()` would panic, since this build of
+/// reqwest has no crypto provider of its own.
+pub fn http_client_builder() -> reqwest::ClientBuilder {
+    tls_provider();
+    reqwest::Client::builder()
+}
+
+/// [`http_client_builder`] with reqwest's defaults.
+///
+/// # Panics
+///
+/// As `reqwest::Client::new` does: if the platform's certificate store cannot be read.
+pub fn http_client() -> reqwest::Client {
+    http_client_builder()
+        .build()
+        .expect("an HTTP client with reqwest's defaults")
+}
+
 impl Client {
-    /// A client of the server at `base`, e.g. `http://127.0.0.1:8080`.
+    /// A client of the server at `base`, e.g. `http://127.0.0.1:8080` or
+    /// `https://lowerbound.example.org` (see [`http_client_builder`] for the certificates
+    /// trusted).
     pub fn new(base: &str) -> Client {
         Client {
             base: base.trim_end_matches('/').to_string(),
-            http: reqwest::Client::new(),
+            http: http_client(),
         }
     }
 
@@ -335,5 +394,43 @@ impl Session {
         if let Some(mut s) = self.socket.take() {
             let _ = s.close(None).await;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::with_causes;
+
+    /// An error with a message and, maybe, a cause.
+    #[derive(Debug)]
+    struct Layer(&'static str, Option<Box<Layer>>);
+
+    impl std::fmt::Display for Layer {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str(self.0)
+        }
+    }
+
+    impl std::error::Error for Layer {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            self.1.as_deref().map(|c| c as _)
+        }
+    }
+
+    #[test]
+    fn causes_follow_the_error_and_a_repeated_one_is_left_out() {
+        let refused = Layer("connection refused", None);
+        assert_eq!(with_causes(&refused), "connection refused");
+        let chain = Layer(
+            "error sending request for url (https://x/)",
+            Some(Box::new(Layer(
+                "tcp connect error: connection refused",
+                Some(Box::new(refused)),
+            ))),
+        );
+        assert_eq!(
+            with_causes(&chain),
+            "error sending request for url (https://x/): tcp connect error: connection refused"
+        );
     }
 }

@@ -93,7 +93,7 @@ impl TestApp {
         TestApp {
             url: format!("http://{addr}"),
             database_url,
-            http: reqwest::Client::new(),
+            http: lowerbound_client::http_client(),
             stop: Some(stop),
             task: Some(task),
             _dir: None,
