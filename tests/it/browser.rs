@@ -172,14 +172,11 @@ impl Browser {
             .and_then(|rest| rest.split('/').next())
             .expect("a ws:// endpoint")
             .to_string();
-        let targets: Value = lowerbound_client::http_client()
-            .get(format!("http://{http}/json/list"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let targets = crate::common::get_json(
+            &lowerbound_client::http_client(),
+            format!("http://{http}/json/list"),
+        )
+        .await;
         let page_url = targets
             .as_array()
             .unwrap()

@@ -2,15 +2,13 @@
 //! restarted on the same SQLite file. Every acknowledged move is there, every unfinished game
 //! goes on, and every result equals that of the same moves played without a crash.
 
+use crate::common::{get_json, start_server_binary};
 use lowerbound::client::strategy_for;
 use lowerbound::game::engine::{Game, GameSpec, GameStatus};
 use serde_json::{Value, json};
-use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
-use tokio::io::{AsyncBufReadExt, BufReader};
-use tokio::process::{Child, Command};
 
 /// One game: what it is, the move requests its strategy sends, and its uninterrupted result.
 struct Planned {
@@ -74,30 +72,6 @@ fn plans() -> Vec<Planned> {
     plans
 }
 
-async fn start_server(db: &Path) -> (Child, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lowerbound"))
-        .args(["serve", "--listen", "127.0.0.1:0", "--database-url"])
-        .arg(format!("sqlite://{}?mode=rwc", db.display()))
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .kill_on_drop(true)
-        .spawn()
-        .expect("the server binary starts");
-    let stdout = child.stdout.take().unwrap();
-    let mut lines = BufReader::new(stdout).lines();
-    let line = tokio::time::timeout(Duration::from_secs(30), lines.next_line())
-        .await
-        .expect("the server says where it listens")
-        .unwrap()
-        .expect("a line");
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("http://"))
-        .expect("a URL")
-        .to_string();
-    (child, url)
-}
-
 /// Sends game `id`'s requests from `from` on, counting the acknowledged ones in `acked`;
 /// stops at the first transport error (the server died).
 async fn play_from(
@@ -133,7 +107,7 @@ async fn a_killed_server_loses_no_acknowledged_move_and_finishes_every_game_alik
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("crash.db");
     let http = lowerbound_client::http_client();
-    let (mut server, url) = start_server(&db).await;
+    let (mut server, url) = start_server_binary(&db, &[]).await;
     let mut games = Vec::new();
     for p in &plans {
         let created: Value = http
@@ -181,7 +155,7 @@ async fn a_killed_server_loses_no_acknowledged_move_and_finishes_every_game_alik
     assert!(unfinished >= 3, "the kill came too late: {acked:?}");
     assert!(acked.iter().sum::<u64>() > 0, "the kill came too early");
 
-    let (_server, url) = start_server(&db).await;
+    let (_server, url) = start_server_binary(&db, &[]).await;
     for ((p, (id, token, _)), acked) in plans.iter().zip(&games).zip(&acked) {
         // Every acknowledged request is stored, exactly as sent; at most the one in flight
         // when the server died was stored without being acknowledged.
@@ -198,14 +172,7 @@ async fn a_killed_server_loses_no_acknowledged_move_and_finishes_every_game_alik
             "game {id}: {acked} acknowledged, {n} stored"
         );
         assert_eq!(stored[..], p.requests[..n as usize], "game {id}");
-        let snap: Value = http
-            .get(format!("{url}/v1/games/{id}"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let snap = get_json(&http, format!("{url}/v1/games/{id}")).await;
         assert_eq!(snap["seq"], n, "{snap}");
         // Play the rest; the result is the uninterrupted run's.
         let done = Arc::new(AtomicU64::new(n));

@@ -6,7 +6,7 @@
 //! The certificates are the test CA's in `fixtures/tls/` (see its README); a process trusts
 //! it through `SSL_CERT_FILE`, the platform store's standard override.
 
-use crate::common::TestApp;
+use crate::common::{TestApp, get_json, start_server_binary};
 use crate::tournament::{SharedHook, entrant, flaky_dfs, row, serve};
 use axum::routing::post;
 use serde_json::{Value, json};
@@ -137,28 +137,14 @@ async fn webhook_row(http: &reqwest::Client, server: &str, hook: &str) -> Value 
         .to_string();
     let start = Instant::now();
     loop {
-        let t: Value = http
-            .get(format!("{server}/v1/tournaments/{id}"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let t = get_json(http, format!("{server}/v1/tournaments/{id}")).await;
         if t["status"] == "finished" {
             break;
         }
         assert!(start.elapsed() < Duration::from_secs(120), "{t}");
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
-    let board: Value = http
-        .get(format!("{server}/v1/tournaments/{id}/leaderboard"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let board = get_json(http, format!("{server}/v1/tournaments/{id}/leaderboard")).await;
     row(&board, "hook@1").clone()
 }
 
@@ -177,28 +163,8 @@ async fn https_hook() -> String {
 #[tokio::test]
 async fn a_webhook_at_an_https_url_the_server_trusts_plays_to_the_end() {
     let dir = tempfile::tempdir().unwrap();
-    let db = format!("sqlite://{}?mode=rwc", dir.path().join("tls.db").display());
-    let mut server = Command::new(BIN)
-        .args(["serve", "--listen", "127.0.0.1:0", "--database-url", &db])
-        .env("SSL_CERT_FILE", CA)
-        .env_remove("SSL_CERT_DIR")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .kill_on_drop(true)
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    tokio::io::AsyncBufReadExt::read_line(
-        &mut tokio::io::BufReader::new(server.stdout.take().unwrap()),
-        &mut line,
-    )
-    .await
-    .unwrap();
-    let url = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
+    let (mut server, url) =
+        start_server_binary(&dir.path().join("tls.db"), &[("SSL_CERT_FILE", CA)]).await;
     let hook = webhook_row(&lowerbound_client::http_client(), &url, &https_hook().await).await;
     assert_eq!(hook["forfeits"], 0, "{hook}");
     assert_eq!(hook["games"], 1, "{hook}");

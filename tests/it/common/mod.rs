@@ -199,6 +199,48 @@ pub async fn replay_lines(http: &reqwest::Client, url: &str, id: &str) -> Vec<Va
         .collect()
 }
 
+/// `GET url` and its JSON body; panics on a transport error or a body that is not JSON.
+pub async fn get_json(http: &reqwest::Client, url: String) -> Value {
+    http.get(&url)
+        .send()
+        .await
+        .unwrap_or_else(|e| panic!("GET {url}: {e}"))
+        .json()
+        .await
+        .unwrap_or_else(|e| panic!("GET {url}: {e}"))
+}
+
+/// The real server binary serving the SQLite file `db` on a fresh port, with `env` added to
+/// its environment; killed when the handle is dropped. Returns it and its `http://` URL.
+pub async fn start_server_binary(
+    db: &std::path::Path,
+    env: &[(&str, &str)],
+) -> (tokio::process::Child, String) {
+    use tokio::io::AsyncBufReadExt;
+    let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_lowerbound"))
+        .args(["serve", "--listen", "127.0.0.1:0", "--database-url"])
+        .arg(format!("sqlite://{}?mode=rwc", db.display()))
+        .envs(env.iter().copied())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .kill_on_drop(true)
+        .spawn()
+        .expect("the server binary starts");
+    let stdout = child.stdout.take().unwrap();
+    let mut lines = tokio::io::BufReader::new(stdout).lines();
+    let line = tokio::time::timeout(std::time::Duration::from_secs(30), lines.next_line())
+        .await
+        .expect("the server says where it listens")
+        .unwrap()
+        .expect("a line");
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("http://"))
+        .expect("a URL")
+        .to_string();
+    (child, url)
+}
+
 /// Names, in a child copy of the test binary, the one test it runs alone.
 const ALONE_VAR: &str = "LOWERBOUND_TEST_ALONE";
 
