@@ -115,6 +115,22 @@ async fn a_certificate_the_cli_does_not_trust_is_refused_with_the_reason() {
         );
         assert!(!stderr.contains("panicked"), "{trust:?}: {stderr}");
     }
+    // No CA certificate at all (a container without a CA bundle): http:// still plays, and
+    // https:// says what is missing.
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty.pem");
+    std::fs::write(&empty, "").unwrap();
+    let empty = empty.to_str().unwrap();
+    let out = play(&app.url, false, Some(empty)).await;
+    assert!(out.status.success(), "{out:?}");
+    let out = play(&https, false, Some(empty)).await;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("no CA certificates on this machine"),
+        "{stderr}"
+    );
 }
 
 /// The organiser's view of a tournament of one DFS webhook entrant at `hook` (and a house

@@ -23,6 +23,7 @@
 
 use futures_util::{SinkExt, StreamExt};
 use serde_json::{Value, json};
+use std::sync::{Arc, OnceLock};
 use tokio::net::TcpStream;
 use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
@@ -145,30 +146,100 @@ pub fn tls_provider() -> std::sync::Arc<rustls::crypto::CryptoProvider> {
         .clone()
 }
 
-/// A `reqwest` client builder that speaks `https://` as well as `http://`: TLS by rustls with
-/// [`tls_provider`], certificates checked against the platform's store (on Linux the system
-/// bundle, or the PEM file `SSL_CERT_FILE` names). Every HTTP client of this crate and of the
-/// server is built from it; a bare `reqwest::Client::new()` would panic, since this build of
-/// reqwest has no crypto provider of its own.
-pub fn http_client_builder() -> reqwest::ClientBuilder {
-    tls_provider();
-    reqwest::Client::builder()
+/// The TLS configuration of every `https://` and `wss://` connection made here, built once
+/// per process: rustls with [`tls_provider`], certificates checked against the platform's
+/// store (on Linux the system bundle, or the PEM file `SSL_CERT_FILE` names, read when this
+/// is first called). On a machine without any CA certificate (a minimal container without
+/// `ca-certificates`) every certificate is refused, saying why.
+pub fn tls_config() -> Arc<rustls::ClientConfig> {
+    static CONFIG: OnceLock<Arc<rustls::ClientConfig>> = OnceLock::new();
+    CONFIG
+        .get_or_init(|| {
+            let provider = tls_provider();
+            let verifier: Arc<dyn rustls::client::danger::ServerCertVerifier> =
+                match rustls_platform_verifier::Verifier::new(provider.clone()) {
+                    Ok(platform) => Arc::new(platform),
+                    Err(_) => Arc::new(NoCertificateStore(provider.clone())),
+                };
+            let config = rustls::ClientConfig::builder_with_provider(provider)
+                .with_safe_default_protocol_versions()
+                .expect("the provider's default protocol versions")
+                .dangerous()
+                .with_custom_certificate_verifier(verifier)
+                .with_no_client_auth();
+            Arc::new(config)
+        })
+        .clone()
 }
 
-/// [`http_client_builder`] with reqwest's defaults.
-///
-/// # Panics
-///
-/// As `reqwest::Client::new` does: if the platform's certificate store cannot be read.
+/// A `reqwest` client that speaks `https://` as well as `http://`, with [`tls_config`].
+/// Every HTTP client of this crate and of the server is made here; a bare
+/// `reqwest::Client::new()` would need a crypto provider installed first (see
+/// [`tls_provider`]), since this build of reqwest has none of its own.
 pub fn http_client() -> reqwest::Client {
-    http_client_builder()
+    reqwest::Client::builder()
+        .tls_backend_preconfigured((*tls_config()).clone())
         .build()
-        .expect("an HTTP client with reqwest's defaults")
+        .expect("an HTTP client with a preconfigured TLS backend")
+}
+
+/// The certificate verifier of a machine with no CA certificates: trusts no server.
+#[derive(Debug)]
+struct NoCertificateStore(Arc<rustls::crypto::CryptoProvider>);
+
+impl rustls::client::danger::ServerCertVerifier for NoCertificateStore {
+    fn verify_server_cert(
+        &self,
+        _: &rustls::pki_types::CertificateDer<'_>,
+        _: &[rustls::pki_types::CertificateDer<'_>],
+        _: &rustls::pki_types::ServerName<'_>,
+        _: &[u8],
+        _: rustls::pki_types::UnixTime,
+    ) -> Result<rustls::client::danger::ServerCertVerified, rustls::Error> {
+        Err(rustls::Error::General(
+            "no CA certificates on this machine to check the server's certificate against \
+             (install the system's CA bundle, e.g. Debian's ca-certificates, or set \
+             SSL_CERT_FILE to a PEM file)"
+                .into(),
+        ))
+    }
+
+    fn verify_tls12_signature(
+        &self,
+        message: &[u8],
+        cert: &rustls::pki_types::CertificateDer<'_>,
+        dss: &rustls::DigitallySignedStruct,
+    ) -> Result<rustls::client::danger::HandshakeSignatureValid, rustls::Error> {
+        rustls::crypto::verify_tls12_signature(
+            message,
+            cert,
+            dss,
+            &self.0.signature_verification_algorithms,
+        )
+    }
+
+    fn verify_tls13_signature(
+        &self,
+        message: &[u8],
+        cert: &rustls::pki_types::CertificateDer<'_>,
+        dss: &rustls::DigitallySignedStruct,
+    ) -> Result<rustls::client::danger::HandshakeSignatureValid, rustls::Error> {
+        rustls::crypto::verify_tls13_signature(
+            message,
+            cert,
+            dss,
+            &self.0.signature_verification_algorithms,
+        )
+    }
+
+    fn supported_verify_schemes(&self) -> Vec<rustls::SignatureScheme> {
+        self.0.signature_verification_algorithms.supported_schemes()
+    }
 }
 
 impl Client {
     /// A client of the server at `base`, e.g. `http://127.0.0.1:8080` or
-    /// `https://lowerbound.example.org` (see [`http_client_builder`] for the certificates
+    /// `https://lowerbound.example.org` (see [`http_client`] for the certificates
     /// trusted).
     pub fn new(base: &str) -> Client {
         Client {
@@ -308,7 +379,9 @@ impl Session {
             .replacen("http://", "ws://", 1)
             .replacen("https://", "wss://", 1);
         let url = format!("{ws_base}/v1/games/{}/ws?token={}", self.id, self.token);
-        let (socket, _) = tokio_tungstenite::connect_async(url).await?;
+        let tls = tokio_tungstenite::Connector::Rustls(tls_config());
+        let (socket, _) =
+            tokio_tungstenite::connect_async_tls_with_config(url, None, false, Some(tls)).await?;
         self.socket = Some(socket);
         Ok(())
     }
