@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
-# Instruction counts per move of the per-move paths (examples/per_move.rs) under valgrind's
-# callgrind: deterministic, so a regression shows even on a noisy shared machine. Fails when
-# a count exceeds its figure in benches/instructions-per-move.txt by more than 20%.
+# Instruction counts per move of the per-move paths (the package in benches/per-move) under
+# valgrind's callgrind: deterministic, so a regression shows even on a noisy shared machine.
+# Fails when a count exceeds its figure in benches/instructions-per-move.txt by more than 20%.
 #
 #   bash benches/callgrind.sh           # measure and check
 #   bash benches/callgrind.sh --print   # measure and print the lines of the figures file
 set -euo pipefail
 cd "$(dirname "$0")/.."
 figures=benches/instructions-per-move.txt
-cargo build --release --example per_move
-binary=target/release/examples/per_move
+cargo build --release -p lowerbound-per-move
+binary=target/release/lowerbound-per-move
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 # The moves each workload makes, as the binary prints them (and a check it runs at all).

@@ -2,7 +2,7 @@
 //! valgrind's callgrind, counting only inside the `measured_*` functions, and compares the
 //! instructions per move with `benches/instructions-per-move.txt`.
 //!
-//! Run alone it prints the moves each workload makes: `cargo run --release --example per_move`.
+//! Run alone it prints the moves each workload makes: `cargo run --release -p lowerbound-per-move`.
 
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::engine::{Game, GameSpec};
