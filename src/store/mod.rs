@@ -15,6 +15,30 @@ pub use sqlite::SqliteStore;
 use crate::game::engine::GameStatus;
 use serde_json::Value;
 
+/// One backend's schema migrations, compiled into the binary: `(version, description, SQL)`,
+/// in the order of their files in `migrations/<backend>/`. Built at run time rather than by
+/// `sqlx::migrate!`, whose macro crate compiles a second copy of every database driver (and of
+/// SQLite's C source) for the compiler's host. The checksums are the macro's (SHA-384 of the
+/// SQL), so a database it migrated is recognised; a test compares these with the files.
+fn migrator(migrations: &[(i64, &'static str, &'static str)]) -> sqlx::migrate::Migrator {
+    use sqlx::SqlSafeStr;
+    use sqlx::migrate::{Migration, MigrationType, Migrator};
+    Migrator::with_migrations(
+        migrations
+            .iter()
+            .map(|&(version, description, sql)| {
+                Migration::new(
+                    version,
+                    description.into(),
+                    MigrationType::Simple,
+                    sql.into_sql_str(),
+                    sql.starts_with("-- no-transaction"),
+                )
+            })
+            .collect(),
+    )
+}
+
 /// A stored game, without its moves.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GameRecord {
@@ -269,4 +293,41 @@ where
             .map_err(|e| StoreError::Corrupt(format!("game {id}: {e}")))?,
         applied: row.try_get::<i64, _>("applied")? as u64,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use sqlx::migrate::Migrator;
+    use std::path::Path;
+
+    /// What `sqlx::migrate!` would compile in: sqlx's own reading of the directory.
+    async fn from_files(backend: &str) -> Migrator {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("migrations")
+            .join(backend);
+        Migrator::new(dir)
+            .await
+            .expect("the migrations directory reads")
+    }
+
+    #[tokio::test]
+    async fn the_compiled_in_migrations_are_the_files_with_the_macros_checksums() {
+        for (backend, ours) in [
+            ("sqlite", super::sqlite::MIGRATIONS),
+            ("postgres", super::postgres::MIGRATIONS),
+        ] {
+            let files = from_files(backend).await;
+            let ours = super::migrator(ours);
+            let summary = |m: &Migrator| {
+                m.iter()
+                    .map(|m| {
+                        let checksum = m.checksum.to_vec();
+                        (m.version, m.description.to_string(), checksum, m.no_tx)
+                    })
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(summary(&ours), summary(&files), "{backend}");
+            assert!(!summary(&files).is_empty(), "{backend}");
+        }
+    }
 }

@@ -11,6 +11,20 @@ use sqlx::postgres::{PgConnectOptions, PgPoolOptions};
 use std::str::FromStr;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+/// The schema, one migration per file of `migrations/postgres/` (see [`super::migrator`]).
+pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
+    (
+        1,
+        "games",
+        include_str!("../../migrations/postgres/0001_games.sql"),
+    ),
+    (
+        2,
+        "tournaments",
+        include_str!("../../migrations/postgres/0002_tournaments.sql"),
+    ),
+];
+
 /// Games in a PostgreSQL database.
 #[derive(Clone, Debug)]
 pub struct PostgresStore {
@@ -32,7 +46,7 @@ impl PostgresStore {
             .acquire_timeout(Duration::from_secs(10))
             .connect_with(options)
             .await?;
-        sqlx::migrate!("./migrations/postgres").run(&pool).await?;
+        super::migrator(MIGRATIONS).run(&pool).await?;
         Ok(PostgresStore { pool })
     }
 

@@ -44,6 +44,25 @@ const WAL_SIZE_LIMIT_BYTES: u64 = 64 << 20;
 /// How long a write waits for another connection's write lock before it fails.
 const BUSY_TIMEOUT: Duration = Duration::from_secs(5);
 
+/// The schema, one migration per file of `migrations/sqlite/` (see [`super::migrator`]).
+pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
+    (
+        1,
+        "games",
+        include_str!("../../migrations/sqlite/0001_games.sql"),
+    ),
+    (
+        2,
+        "tournaments",
+        include_str!("../../migrations/sqlite/0002_tournaments.sql"),
+    ),
+    (
+        3,
+        "tournament claims",
+        include_str!("../../migrations/sqlite/0003_tournament_claims.sql"),
+    ),
+];
+
 /// Games in an SQLite file.
 #[derive(Clone, Debug)]
 pub struct SqliteStore {
@@ -193,7 +212,7 @@ impl SqliteStore {
             .max_connections(4)
             .connect_with(options.clone())
             .await?;
-        sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
+        super::migrator(MIGRATIONS).run(&pool).await?;
         let path = options.get_filename().to_path_buf();
         if path.as_os_str() == ":memory:" {
             return Err(StoreError::Unsupported(
