@@ -182,9 +182,12 @@ async fn tournament_plot(server: &str, id: &str) -> Result<String, String> {
         .get(&url)
         .send()
         .await
-        .map_err(|e| format!("HTTP: {e}"))?;
+        .map_err(|e| format!("HTTP: {}", lowerbound_client::with_causes(&e)))?;
     let status = res.status().as_u16();
-    let text = res.text().await.map_err(|e| format!("HTTP: {e}"))?;
+    let text = res
+        .text()
+        .await
+        .map_err(|e| format!("HTTP: {}", lowerbound_client::with_causes(&e)))?;
     if status >= 300 {
         let problem: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
         return Err(

@@ -64,9 +64,10 @@ async fn authorised_request(
     if let Some(t) = token {
         req = req.bearer_auth(t);
     }
-    let res = req.send().await.map_err(|e| format!("{url}: {e}"))?;
+    let failed = |e: reqwest::Error| format!("{url}: {}", lowerbound_client::with_causes(&e));
+    let res = req.send().await.map_err(failed)?;
     let status = res.status();
-    let text = res.text().await.map_err(|e| format!("{url}: {e}"))?;
+    let text = res.text().await.map_err(failed)?;
     let json: Value = serde_json::from_str(&text).unwrap_or(Value::String(text));
     if !status.is_success() {
         let detail = json["detail"]

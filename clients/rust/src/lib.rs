@@ -130,7 +130,7 @@ pub fn with_causes(error: &(dyn std::error::Error + 'static)) -> String {
 /// The TLS crypto provider of every client here (rustls over ring), installed as the
 /// process's default the first time it is asked for, unless one was installed before; the
 /// process's default is returned either way.
-pub fn tls_provider() -> std::sync::Arc<rustls::crypto::CryptoProvider> {
+pub fn tls_provider() -> Arc<rustls::crypto::CryptoProvider> {
     static PROVIDER: std::sync::Once = std::sync::Once::new();
     PROVIDER.call_once(|| {
         // rustls deprecates ring's provider for its lack of post-quantum key exchange; its
