@@ -262,15 +262,15 @@ impl TournamentSpec {
     }
 }
 
-/// A webhook URL must be absolute `http://` or `https://` with a host. An `https://`
-/// endpoint's certificate is checked against the server's platform store (on Linux the
-/// system bundle, or the PEM file `SSL_CERT_FILE` names).
+/// A webhook URL must be absolute `http://` or `https://` (the URL parser itself refuses
+/// those without a host). An `https://` endpoint's certificate is checked against the
+/// server's platform store (on Linux the system bundle, or the PEM file `SSL_CERT_FILE`
+/// names).
 fn check_webhook_url(url: &str) -> Result<(), String> {
     let parsed =
         reqwest::Url::parse(url).map_err(|e| format!("`url` {url:?} is not a URL: {e}"))?;
     match parsed.scheme() {
-        "http" | "https" if parsed.host().is_some() => Ok(()),
-        "http" | "https" => Err(format!("`url` {url:?} has no host")),
+        "http" | "https" => Ok(()),
         other => Err(format!(
             "`url` {url:?} has scheme {other:?}; an http:// or https:// URL is accepted"
         )),
@@ -330,6 +330,7 @@ mod tests {
         for (url, says) in [
             ("ftp://x/y", "an http:// or https:// URL is accepted"),
             ("https://", "not a URL"),
+            ("http://", "not a URL"),
             ("not a url", "not a URL"),
         ] {
             let err = spec(base(hook(url), cell.clone())).unwrap_err();

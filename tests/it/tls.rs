@@ -90,8 +90,10 @@ async fn the_cli_plays_over_https_and_wss_when_it_trusts_the_servers_ca() {
         assert!(out.status.success(), "ws {ws}: {stderr}");
         let result: Value = serde_json::from_slice(&out.stdout).unwrap();
         // The same deterministic game as over plain HTTP: the proxy changes nothing.
-        assert_eq!(result["ratio"], plain["ratio"], "ws {ws}: {result}");
-        assert_eq!(result["cost"], plain["cost"], "ws {ws}: {result}");
+        for field in ["ratio", "steps", "opt"] {
+            assert!(!plain[field].is_null(), "no {field} in {plain}");
+            assert_eq!(result[field], plain[field], "ws {ws}: {field} of {result}");
+        }
         assert_eq!(result["status"], "finished", "{result}");
     }
 }
