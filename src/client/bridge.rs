@@ -10,27 +10,60 @@ use super::{Client, GameArgs, Outcome, PlayError, Played, create_request, print_
 use serde_json::{Value, json};
 use std::process::{ExitCode, Stdio};
 use std::time::Duration;
-use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
+use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::process::{Child, ChildStdin, ChildStdout, Command};
+
+/// How many answers in a row may be refused as illegal moves before the bridge gives up on the
+/// program. Every refusal is written back to the program as `{"problem": ...}`, so a program
+/// that reads its problems has that many chances to recover.
+pub const DEFAULT_MAX_ILLEGAL_ANSWERS: u32 = 20;
+
+/// The longest answer line the bridge reads, in bytes: the server's request body limit, so no
+/// longer line could be moves the server accepts.
+pub const MAX_ANSWER_BYTES: usize = 512 * 1024;
+
+/// How long a program may take to exit once its game has ended and its input is closed.
+const EXIT_GRACE: Duration = Duration::from_secs(5);
 
 /// The arguments of `lowerbound bridge`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BridgeArgs {
-    /// The program to run as the strategy, with its arguments (run by `sh -c`).
+    /// The program to run as the strategy, with its arguments (run by `sh -c`, in a process
+    /// group of its own that the bridge kills when it stops the program).
     #[arg(long)]
     pub exec: String,
     /// The game.
     #[command(flatten)]
     pub game: GameArgs,
-    /// How long the program may think about one turn, in seconds.
-    #[arg(long, default_value_t = 30)]
+    /// How long the program may think about one turn, in seconds; then it is killed.
+    #[arg(long, value_name = "SECONDS", default_value_t = 30)]
     pub turn_timeout: u64,
+    /// How many answers in a row may be refused as illegal moves before the bridge kills the
+    /// program and gives up; the game stays resumable.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_ILLEGAL_ANSWERS,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_illegal_answers: u32,
     /// Print the result object as JSON.
     #[arg(long)]
     pub json: bool,
 }
 
-/// How a bridged program misbehaved, or the game could not be played.
+impl BridgeArgs {
+    /// The bridge of `exec` to `game` with the default turn timeout and illegal-answer limit.
+    pub fn new(exec: &str, game: GameArgs) -> BridgeArgs {
+        BridgeArgs {
+            exec: exec.to_string(),
+            game,
+            turn_timeout: 30,
+            max_illegal_answers: DEFAULT_MAX_ILLEGAL_ANSWERS,
+            json: false,
+        }
+    }
+}
+
+/// How a bridged program misbehaved, or the game could not be played. Whenever the program
+/// misbehaves it has been killed (with its whole process group) by the time this is returned,
+/// and the game is left as it was: resumable with its token.
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
     /// The program could not be started.
@@ -42,21 +75,57 @@ pub enum BridgeError {
         source: std::io::Error,
     },
     /// The program ended (or closed its output) before the game did.
-    #[error("the program exited before the game ended (game {game}, resumable with its token)")]
+    #[error("the program {how} before the game ended (game {game}, resumable with its token)")]
     ExitedEarly {
         /// The game id.
         game: String,
+        /// How it ended: `exited with status 3`, `was killed by signal 11`, `closed its
+        /// output`.
+        how: String,
     },
     /// The program did not answer within the turn timeout.
-    #[error("the program did not answer within {0} s")]
-    Timeout(u64),
+    #[error(
+        "the program did not answer within {seconds} s, so it was stopped (game {game}, resumable with its token)"
+    )]
+    Timeout {
+        /// The turn timeout in seconds.
+        seconds: u64,
+        /// The game id.
+        game: String,
+    },
     /// The program wrote a line that is not moves.
-    #[error("the program wrote a line that is not moves: {line:?} ({why})")]
+    #[error(
+        "the program wrote a line that is not moves: {line} ({why}), so it was stopped (game {game}, resumable with its token)"
+    )]
     NotMoves {
-        /// The line.
+        /// The start of the line, quoted.
         line: String,
         /// What is accepted.
         why: String,
+        /// The game id.
+        game: String,
+    },
+    /// The program wrote more than [`MAX_ANSWER_BYTES`] without ending the line.
+    #[error(
+        "the program wrote a line longer than {limit} bytes, so it was stopped (an answer is one line of moves, at most {limit} bytes; game {game}, resumable with its token)"
+    )]
+    LineTooLong {
+        /// The limit in bytes.
+        limit: usize,
+        /// The game id.
+        game: String,
+    },
+    /// Too many answers in a row were refused as illegal moves.
+    #[error("{} (the last: {last}), so it was stopped (game {game}, resumable with its token)",
+            if *count == 1 { "the program's answer was refused as an illegal move".to_string() }
+            else { format!("the program's last {count} answers were all refused as illegal moves") })]
+    IllegalAnswers {
+        /// How many answers in a row were refused.
+        count: u32,
+        /// The last refused move and the server's reason.
+        last: String,
+        /// The game id.
+        game: String,
     },
     /// The server refused the moves (other than as an illegal move), or talking to it failed.
     #[error(transparent)]
@@ -88,24 +157,33 @@ pub async fn run(args: &BridgeArgs) -> ExitCode {
     }
 }
 
-/// The player name a bridged program plays under: its program's file name and arguments,
-/// cut to what the server accepts.
-fn player_name(exec: &str) -> String {
-    let mut words = exec.split_whitespace();
-    let program = words.next().unwrap_or("bridge");
-    let program = program.rsplit('/').next().unwrap_or(program);
-    let mut name: String = std::iter::once(program)
-        .chain(words.map(|w| w.rsplit('/').next().unwrap_or(w)))
-        .collect::<Vec<_>>()
-        .join(" ");
-    if name.len() > 100 {
-        let mut cut = 100;
-        while !name.is_char_boundary(cut) {
-            cut -= 1;
+/// The name a bridged program plays under and is listed as: its program's file name and
+/// arguments without their directories (`python3 /a/b/bot.py --fast` is `python3 bot.py
+/// --fast`), cut at a word to what the server accepts.
+pub fn player_name(exec: &str) -> String {
+    let mut name = String::new();
+    for word in exec.split_whitespace() {
+        let word = word.rsplit('/').find(|w| !w.is_empty()).unwrap_or(word);
+        if name.len() + 1 + word.len() > 100 {
+            break;
         }
-        name.truncate(cut);
+        if !name.is_empty() {
+            name.push(' ');
+        }
+        name.push_str(word);
     }
-    name
+    if name.is_empty() {
+        // A single word longer than the limit: cut it at a character boundary.
+        name = exec.trim().chars().take(100).collect();
+        while name.len() > 100 {
+            name.pop();
+        }
+    }
+    if name.is_empty() {
+        "bridge".into()
+    } else {
+        name
+    }
 }
 
 /// Parses the program's answer: bare grid letters, or `{"moves": M}`.
@@ -122,31 +200,76 @@ pub fn parse_answer(line: &str) -> Result<Value, String> {
     }
 }
 
+/// The start of a line for a message: at most 80 characters, quoted.
+fn quoted_start(line: &str) -> String {
+    let line = line.trim();
+    let mut shown: String = line.chars().take(80).collect();
+    if shown.len() < line.len() {
+        shown.push_str("...");
+        format!("{shown:?} ({} bytes)", line.len())
+    } else {
+        format!("{shown:?}")
+    }
+}
+
+/// The refused move of an illegal-move problem and the server's reason, for a message.
+fn refused_move(problem: &Value) -> String {
+    problem["detail"]
+        .as_str()
+        .map_or_else(|| problem.to_string(), str::to_string)
+}
+
+/// The signal that ended a process, where the platform has signals.
+fn exit_signal(status: std::process::ExitStatus) -> Option<i32> {
+    #[cfg(unix)]
+    {
+        std::os::unix::process::ExitStatusExt::signal(&status)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = status;
+        None
+    }
+}
+
+/// A running program: its pipes and its process group, killed when the program is dropped.
 struct Program {
     child: Child,
+    /// The process group the program leads (its pid), so that what it started is stopped too.
+    group: Option<i32>,
     stdin: Option<ChildStdin>,
     stdout: BufReader<ChildStdout>,
     timeout: Duration,
 }
 
+/// A line the program wrote, or how its output ended.
+enum Answer {
+    Line(String),
+    Closed,
+}
+
 impl Program {
     fn spawn(cmd: &str, timeout: u64) -> Result<Program, BridgeError> {
-        let mut child = Command::new("sh")
+        let mut command = Command::new("sh");
+        command
             .arg("-c")
             .arg(cmd)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
-            .kill_on_drop(true)
-            .spawn()
-            .map_err(|source| BridgeError::Spawn {
-                cmd: cmd.to_string(),
-                source,
-            })?;
+            .kill_on_drop(true);
+        #[cfg(unix)]
+        command.process_group(0);
+        let mut child = command.spawn().map_err(|source| BridgeError::Spawn {
+            cmd: cmd.to_string(),
+            source,
+        })?;
+        let group = child.id().and_then(|pid| i32::try_from(pid).ok());
         let stdin = child.stdin.take();
         let stdout = BufReader::new(child.stdout.take().expect("stdout is piped"));
         Ok(Program {
             child,
+            group,
             stdin,
             stdout,
             timeout: Duration::from_secs(timeout),
@@ -162,25 +285,64 @@ impl Program {
         stdin.flush().await
     }
 
-    /// The program's next line; `None` when it closed its output.
-    async fn answer(&mut self) -> Result<Option<String>, BridgeError> {
-        let mut line = String::new();
-        match tokio::time::timeout(self.timeout, self.stdout.read_line(&mut line)).await {
-            Err(_) => Err(BridgeError::Timeout(self.timeout.as_secs())),
-            Ok(Ok(0)) => Ok(None),
-            Ok(Ok(_)) => Ok(Some(line)),
+    /// The program's next line, read within the turn timeout and up to [`MAX_ANSWER_BYTES`].
+    async fn answer(&mut self, game: &str) -> Result<Answer, BridgeError> {
+        let mut line = Vec::new();
+        let limit = MAX_ANSWER_BYTES as u64 + 1;
+        let mut bounded = (&mut self.stdout).take(limit);
+        let read = bounded.read_until(b'\n', &mut line);
+        match tokio::time::timeout(self.timeout, read).await {
+            Err(_) => Err(BridgeError::Timeout {
+                seconds: self.timeout.as_secs(),
+                game: game.to_string(),
+            }),
+            Ok(Ok(0)) => Ok(Answer::Closed),
+            Ok(Ok(_)) if line.len() > MAX_ANSWER_BYTES => Err(BridgeError::LineTooLong {
+                limit: MAX_ANSWER_BYTES,
+                game: game.to_string(),
+            }),
+            Ok(Ok(_)) => Ok(Answer::Line(String::from_utf8_lossy(&line).into_owned())),
             Ok(Err(e)) => Err(e.into()),
         }
     }
 
+    /// How the program ended, once its output closed: waits a moment for its exit status.
+    async fn how_it_ended(&mut self) -> String {
+        match tokio::time::timeout(Duration::from_secs(1), self.child.wait()).await {
+            Ok(Ok(status)) => match (status.code(), exit_signal(status)) {
+                (Some(code), _) => format!("exited with status {code}"),
+                (None, Some(signal)) => format!("was killed by signal {signal}"),
+                _ => "ended".into(),
+            },
+            _ => "closed its output".into(),
+        }
+    }
+
+    /// Closes the program's input after the game, gives it [`EXIT_GRACE`] to exit, then stops
+    /// whatever is left of its process group.
     async fn finish(mut self) {
         drop(self.stdin.take());
-        if tokio::time::timeout(Duration::from_secs(5), self.child.wait())
-            .await
-            .is_err()
-        {
-            let _ = self.child.kill().await;
+        let _ = tokio::time::timeout(EXIT_GRACE, self.child.wait()).await;
+    }
+
+    /// Kills the program's whole process group (the program and everything it started).
+    fn kill_group(&mut self) {
+        #[cfg(unix)]
+        if let Some(group) = self.group.take() {
+            // SAFETY: killpg only sends a signal; the group is the one the program leads.
+            unsafe {
+                libc::killpg(group, libc::SIGKILL);
+            }
         }
+        let _ = self.child.start_kill();
+    }
+}
+
+impl Drop for Program {
+    /// However the bridge stops (an error, a finished game, a smoke run's budget running out
+    /// and dropping the game's future), nothing of the program outlives it.
+    fn drop(&mut self) {
+        self.kill_group();
     }
 }
 
@@ -200,20 +362,47 @@ pub async fn bridge_game(args: &BridgeArgs) -> Result<Played, BridgeError> {
     }
     let mut program = Program::spawn(&args.exec, args.turn_timeout)?;
     let mut turn = session.created.clone();
+    // Answers in a row refused as illegal moves.
+    let mut refused = 0;
     while session.status == "running" {
         if program.tell(&turn).await.is_err() {
-            return Err(BridgeError::ExitedEarly { game: session.id });
+            let how = program.how_it_ended().await;
+            return Err(BridgeError::ExitedEarly {
+                game: session.id,
+                how,
+            });
         }
-        let Some(line) = program.answer().await? else {
-            return Err(BridgeError::ExitedEarly { game: session.id });
+        let line = match program.answer(&session.id).await? {
+            Answer::Line(line) => line,
+            Answer::Closed => {
+                let how = program.how_it_ended().await;
+                return Err(BridgeError::ExitedEarly {
+                    game: session.id,
+                    how,
+                });
+            }
         };
         let moves = parse_answer(&line).map_err(|why| BridgeError::NotMoves {
-            line: line.trim().to_string(),
+            line: quoted_start(&line),
             why,
+            game: session.id.clone(),
         })?;
         turn = match session.send(moves).await.map_err(PlayError::from)? {
-            Outcome::Reply(reply) => reply,
-            Outcome::Illegal(problem) => json!({ "problem": problem }),
+            Outcome::Reply(reply) => {
+                refused = 0;
+                reply
+            }
+            Outcome::Illegal(problem) => {
+                refused += 1;
+                if refused >= args.max_illegal_answers {
+                    return Err(BridgeError::IllegalAnswers {
+                        count: refused,
+                        last: refused_move(&problem),
+                        game: session.id,
+                    });
+                }
+                json!({ "problem": problem })
+            }
         };
     }
     // The final reply, then end of input: the program may print a summary and exit.
@@ -240,6 +429,12 @@ mod tests {
             "python3 bot.py --fast"
         );
         assert!(super::player_name(&"x ".repeat(200)).len() <= 100);
+        // Cut at a word, never inside a path.
+        let long = format!("python3 /x/bot.py {}", "--flag ".repeat(20));
+        let name = super::player_name(&long);
+        assert!(name.starts_with("python3 bot.py --flag") && name.ends_with("--flag"));
+        assert!(name.len() <= 100);
+        assert_eq!(super::player_name(&"y".repeat(150)).len(), 100);
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! program misbehaves. The exit code is non-zero if any row failed.
 
 use super::bridge::{BridgeArgs, bridge_game};
-use super::{GameArgs, PlayArgs, Played, play_game};
+use super::{GameArgs, PlayArgs, play_game};
 use crate::game::Family;
 use crate::game::adversary::registry;
 use crate::game::grid::{Cell, Polygon, parse_moves};
@@ -36,6 +36,47 @@ pub struct SmokeArgs {
     /// Send moves over the WebSocket.
     #[arg(long)]
     pub ws: bool,
+    /// How long the program (`--exec`) may think about one turn, in seconds; then it is
+    /// killed and its game fails.
+    #[arg(long, value_name = "SECONDS", default_value_t = 30)]
+    pub turn_timeout: u64,
+    /// A budget for the whole run, in seconds: when it runs out the game being played fails,
+    /// no further game is started, and the command exits non-zero.
+    #[arg(long, value_name = "SECONDS", value_parser = parse_budget)]
+    pub timeout: Option<f64>,
+    /// Stop at the first game that fails.
+    #[arg(long)]
+    pub fail_fast: bool,
+    /// Print one JSON object per game (with the exact results) instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl SmokeArgs {
+    /// Every bundled strategy against every adversary, on `server` (or a temporary one), over
+    /// HTTP, without a budget.
+    pub fn new(server: Option<String>) -> SmokeArgs {
+        SmokeArgs {
+            exec: None,
+            family: None,
+            adversary: Vec::new(),
+            server,
+            ws: false,
+            turn_timeout: 30,
+            timeout: None,
+            fail_fast: false,
+            json: false,
+        }
+    }
+}
+
+fn parse_budget(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 && t <= 1e7 => Ok(t),
+        _ => Err(format!(
+            "a budget is a number of seconds above 0 and at most 1e7, such as 60, not {s:?}"
+        )),
+    }
 }
 
 /// One game of the smoke run.
@@ -148,8 +189,12 @@ pub fn check(strategy: &str, result: &Value) -> Vec<String> {
     failures
 }
 
-/// Plays every chosen pair and returns the rows.
+/// Plays every chosen pair and returns the rows, stopping early when the budget runs out or,
+/// with `--fail-fast`, at the first failed row.
 pub async fn smoke_rows(args: &SmokeArgs, server: &str) -> Vec<SmokeRow> {
+    let deadline = args
+        .timeout
+        .map(|t| tokio::time::Instant::now() + std::time::Duration::from_secs_f64(t));
     let mut rows = Vec::new();
     for info in registry() {
         let family_name = serde_json::to_value(info.family).unwrap_or_default();
@@ -175,22 +220,34 @@ pub async fn smoke_rows(args: &SmokeArgs, server: &str) -> Vec<SmokeRow> {
                     ws: args.ws,
                     seed: Some(1),
                 };
-                let played: Result<Played, String> = match &args.exec {
-                    Some(cmd) => bridge_game(&BridgeArgs {
-                        exec: cmd.clone(),
-                        game,
-                        turn_timeout: 30,
-                        json: false,
-                    })
-                    .await
-                    .map_err(|e| e.to_string()),
-                    None => play_game(&PlayArgs {
-                        strategy: player.clone(),
-                        game,
-                        json: false,
-                    })
-                    .await
-                    .map_err(|e| e.to_string()),
+                let play = async {
+                    match &args.exec {
+                        // Any illegal move of the program fails its game at once.
+                        Some(cmd) => bridge_game(&BridgeArgs {
+                            turn_timeout: args.turn_timeout,
+                            max_illegal_answers: 1,
+                            ..BridgeArgs::new(cmd, game)
+                        })
+                        .await
+                        .map_err(|e| e.to_string()),
+                        None => play_game(&PlayArgs {
+                            strategy: player.clone(),
+                            game,
+                            json: false,
+                        })
+                        .await
+                        .map_err(|e| e.to_string()),
+                    }
+                };
+                // Dropping the game's future when the budget runs out kills the program.
+                let played = match deadline {
+                    Some(at) => tokio::time::timeout_at(at, play).await.unwrap_or_else(|_| {
+                        Err(format!(
+                            "the run's budget of {} s ran out during this game",
+                            args.timeout.unwrap_or_default()
+                        ))
+                    }),
+                    None => play.await,
                 };
                 let (result, failures) = match played {
                     Ok(p) => {
@@ -199,65 +256,147 @@ pub async fn smoke_rows(args: &SmokeArgs, server: &str) -> Vec<SmokeRow> {
                     }
                     Err(e) => (Value::Null, vec![e]),
                 };
+                let failed = !failures.is_empty();
                 rows.push(SmokeRow {
-                    strategy: player,
+                    strategy: match &args.exec {
+                        Some(cmd) => super::bridge::player_name(cmd),
+                        None => player,
+                    },
                     adversary: info.id.to_string(),
                     params,
                     result,
                     failures,
                 });
+                let out_of_time = deadline.is_some_and(|at| tokio::time::Instant::now() >= at);
+                if (failed && args.fail_fast) || out_of_time {
+                    return rows;
+                }
             }
         }
     }
     rows
 }
 
+/// A rational number written as a string (`"7/3"`), as a decimal for people.
+fn decimal(text: Option<&str>) -> String {
+    match text.and_then(Ratio::parse) {
+        Some(r) => format!("{:.4}", r.to_f64()),
+        None => "-".into(),
+    }
+}
+
+/// A JSON number or string for a table cell, `-` where the result has none.
+fn figure(v: &Value) -> String {
+    match v {
+        Value::Number(n) => n.to_string(),
+        Value::String(s) => s.clone(),
+        _ => "-".into(),
+    }
+}
+
+/// The cost and optimum cells of a row: steps and OPT on the grid, the searcher's path and
+/// W(D) (as decimals; `--json` has the exact fractions) on the line and the rays.
 fn cost(result: &Value) -> (String, String) {
+    if result.is_null() {
+        return ("-".into(), "-".into());
+    }
     if result.get("certificate").is_some() {
-        let path = result["certificate"]["path"].as_str().unwrap_or("?");
-        let bound = result["bound"]["finite"].as_str().unwrap_or("?");
-        (format!("path {path}"), format!("W(D) {bound}"))
+        (
+            format!("path {}", decimal(result["certificate"]["path"].as_str())),
+            format!("W(D) {}", decimal(result["bound"]["finite"].as_str())),
+        )
     } else {
         (
-            format!("{} steps", result["steps"]),
-            format!("OPT {}", result["opt"]["length"]),
+            format!("{} steps", figure(&result["steps"])),
+            format!("OPT {}", figure(&result["opt"]["length"])),
         )
     }
 }
 
-/// Prints the table; returns whether every row passed.
+/// A ratio object for the table: `num/den (value)`, `-` without one.
+fn ratio_cell(r: &Value) -> String {
+    if r.is_object() {
+        super::ratio_text(r)
+    } else {
+        "-".into()
+    }
+}
+
+/// Prints the table (columns as wide as their widest cell); returns whether every row passed.
 pub fn print_table(rows: &[SmokeRow]) -> bool {
-    println!(
-        "{:<12} {:<20} {:<28} {:<18} {:<16} {:<22} {:<8} verdict",
-        "strategy", "adversary", "params", "cost", "optimum", "certified ratio", "bound"
-    );
-    for row in rows {
-        let (c, opt) = cost(&row.result);
-        let bound = row.result["bound"]["value"]
-            .as_str()
-            .or(row.result["bound"]["limit"].as_str())
-            .unwrap_or("?");
+    let header = [
+        "strategy",
+        "adversary",
+        "params",
+        "cost",
+        "optimum",
+        "certified ratio",
+        "bound",
+    ];
+    let cells: Vec<[String; 7]> = rows
+        .iter()
+        .map(|row| {
+            let (c, opt) = cost(&row.result);
+            let bound = row.result["bound"]["value"]
+                .as_str()
+                .or(row.result["bound"]["limit"].as_str())
+                .unwrap_or("-");
+            [
+                row.strategy.clone(),
+                row.adversary.clone(),
+                row.params.join(" "),
+                c,
+                opt,
+                ratio_cell(&row.result["ratio"]),
+                bound.to_string(),
+            ]
+        })
+        .collect();
+    let mut widths = header.map(str::len);
+    for row in &cells {
+        for (w, cell) in widths.iter_mut().zip(row) {
+            *w = (*w).max(cell.chars().count());
+        }
+    }
+    let line = |cells: &[&str]| {
+        let mut out = String::new();
+        for (cell, w) in cells.iter().zip(widths) {
+            out.push_str(&format!("{cell:<w$}  "));
+        }
+        out
+    };
+    println!("{}verdict", line(&header));
+    for (row, cells) in rows.iter().zip(&cells) {
         let verdict = if row.failures.is_empty() {
             "ok".to_string()
         } else {
             format!("FAIL: {}", row.failures.join("; "))
         };
-        let mut name = row.strategy.clone();
-        name.truncate(12);
-        println!(
-            "{:<12} {:<20} {:<28} {:<18} {:<16} {:<22} {:<8} {verdict}",
-            name,
-            row.adversary,
-            row.params.join(" "),
-            c,
-            opt,
-            super::ratio_text(&row.result["ratio"]),
-            bound
-        );
+        let cells: Vec<&str> = cells.iter().map(String::as_str).collect();
+        println!("{}{verdict}", line(&cells));
     }
     let failed = rows.iter().filter(|r| !r.failures.is_empty()).count();
     println!("{} passed, {failed} failed", rows.len() - failed);
     failed == 0 && !rows.is_empty()
+}
+
+/// Prints one JSON object per row: the exact result and the failures; returns whether every
+/// row passed.
+pub fn print_json(rows: &[SmokeRow]) -> bool {
+    for row in rows {
+        println!(
+            "{}",
+            serde_json::json!({
+                "strategy": row.strategy,
+                "adversary": row.adversary,
+                "params": row.params,
+                "result": row.result,
+                "failures": row.failures,
+                "ok": row.failures.is_empty(),
+            })
+        );
+    }
+    !rows.is_empty() && rows.iter().all(|r| r.failures.is_empty())
 }
 
 /// Runs the smoke command: starts a temporary server unless `--server` is given.
@@ -273,7 +412,11 @@ pub async fn run(args: &SmokeArgs) -> ExitCode {
         },
     };
     let rows = smoke_rows(args, &server).await;
-    let ok = print_table(&rows);
+    let ok = if args.json {
+        print_json(&rows)
+    } else {
+        print_table(&rows)
+    };
     if let Some(s) = local {
         s.stop().await;
     }

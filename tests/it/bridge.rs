@@ -27,10 +27,8 @@ fn args(exec: &str, adversary: &str, params: &[&str]) -> BridgeArgs {
     let mut game = GameArgs::new(adversary, params, "");
     game.seed = Some(3);
     BridgeArgs {
-        exec: exec.to_string(),
-        game,
         turn_timeout: 10,
-        json: false,
+        ..BridgeArgs::new(exec, game)
     }
 }
 
@@ -65,7 +63,7 @@ async fn misbehaving_programs_are_reported_and_the_game_stays_resumable() {
             matches!(e, BridgeError::ExitedEarly { .. })
         }),
         ("read line; sleep 5", |e| {
-            matches!(e, BridgeError::Timeout(1))
+            matches!(e, BridgeError::Timeout { seconds: 1, .. })
         }),
     ];
     for (cmd, expected) in cases {
@@ -92,17 +90,7 @@ async fn misbehaving_programs_are_reported_and_the_game_stays_resumable() {
 #[tokio::test]
 async fn the_smoke_run_passes_for_every_bundled_strategy_and_adversary() {
     let server = TemporaryServer::start().await.unwrap();
-    let rows = smoke_rows(
-        &SmokeArgs {
-            exec: None,
-            family: None,
-            adversary: vec![],
-            server: None,
-            ws: false,
-        },
-        &server.url,
-    )
-    .await;
+    let rows = smoke_rows(&SmokeArgs::new(None), &server.url).await;
     assert!(rows.len() >= 15, "{} rows", rows.len());
     for family in ["grid/", "line/", "rays/"] {
         assert!(
@@ -129,4 +117,255 @@ async fn the_smoke_run_passes_for_every_bundled_strategy_and_adversary() {
     forged["steps"] = serde_json::json!(3);
     assert!(!lowerbound::client::smoke::check("dfs", &forged).is_empty());
     server.stop().await;
+}
+
+/// The result of running the `lowerbound` binary: exit status, standard output and error, and
+/// how long it took.
+struct Run {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+    seconds: f64,
+}
+
+/// Runs `lowerbound ARGS` to its end.
+async fn lowerbound(args: &[&str]) -> Run {
+    let started = std::time::Instant::now();
+    let out = tokio::process::Command::new(env!("CARGO_BIN_EXE_lowerbound"))
+        .args(args)
+        .output()
+        .await
+        .expect("the binary runs");
+    Run {
+        code: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        seconds: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// Whether the process `pid` still runs (a zombie waiting to be reaped does not).
+fn alive(pid: &str) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state is the field after the command name in parentheses.
+        Ok(stat) => stat
+            .rsplit_once(") ")
+            .is_some_and(|(_, rest)| !rest.starts_with('Z') && !rest.starts_with('X')),
+        Err(_) => false,
+    }
+}
+
+/// Every way a bridged program can misbehave ends the bridge within its budget, with a message
+/// of its own and a non-zero exit status; the program (with what it started) is killed.
+#[tokio::test]
+async fn each_misbehaving_program_stops_the_bridge_in_time_with_its_own_message() {
+    let server = TemporaryServer::start().await.unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let pidfile = dir.path().join("sleeper.pid");
+    // A grandchild that would outlive a program killed on its own: the group kill stops it.
+    let hung = format!("sleep 300 & echo $! > {}; wait", pidfile.display());
+    let cases: [(&str, &str, &str, f64); 8] = [
+        (
+            "only illegal moves",
+            "while read l; do echo N; done",
+            "the program's last 20 answers were all refused as illegal moves (the last: move 0 (N) is illegal",
+            20.0,
+        ),
+        ("never answers", &hung, "did not answer within 1 s", 5.0),
+        (
+            "answers after the timeout",
+            "read l; sleep 3; echo E",
+            "did not answer within 1 s",
+            5.0,
+        ),
+        (
+            "crashes",
+            "read l; kill -SEGV $$",
+            "the program was killed by signal 11 before the game ended",
+            5.0,
+        ),
+        (
+            "garbage",
+            r"read l; printf 'hello \377\n'",
+            "the program wrote a line that is not moves: \"hello \u{fffd}\"",
+            5.0,
+        ),
+        (
+            "exits early",
+            "read l; exit 3",
+            "the program exited with status 3 before the game ended",
+            5.0,
+        ),
+        (
+            "a huge line",
+            "read l; head -c 3000000 /dev/zero | tr '\\0' N; sleep 300",
+            "the program wrote a line longer than 524288 bytes, so it was stopped",
+            10.0,
+        ),
+        ("never reads", "sleep 300", "did not answer within 1 s", 5.0),
+    ];
+    for (what, program, message, budget) in cases {
+        let run = lowerbound(&[
+            "bridge",
+            "--server",
+            &server.url,
+            "--adversary",
+            "grid/map@1",
+            "--param",
+            r#"rows=["S.."]"#,
+            "--turn-timeout",
+            "1",
+            "--exec",
+            program,
+        ])
+        .await;
+        assert_eq!(run.code, Some(1), "{what}: {}{}", run.stdout, run.stderr);
+        assert!(
+            run.stderr.contains(message),
+            "{what}: expected {message:?} in {:?}",
+            run.stderr
+        );
+        assert!(
+            run.seconds < budget,
+            "{what}: took {:.1} s, more than {budget} s",
+            run.seconds
+        );
+        assert!(
+            run.stderr.contains("resumable with its token"),
+            "{what}: {}",
+            run.stderr
+        );
+    }
+    // The hung program's grandchild was killed with its group.
+    let pid = std::fs::read_to_string(&pidfile).unwrap();
+    assert!(!alive(pid.trim()), "the program's sleep {pid} outlived it");
+    server.stop().await;
+}
+
+/// `smoke --exec` fails every game of a bot that sends only illegal moves, and of a silent
+/// one, well within a minute; `--timeout` and `--fail-fast` bound the run.
+#[tokio::test]
+async fn a_misbehaving_bot_fails_a_whole_family_smoke_run_within_a_minute() {
+    let server = TemporaryServer::start().await.unwrap();
+    let grid_games = smoke_rows(
+        &SmokeArgs {
+            family: Some("grid".into()),
+            exec: Some("true".into()),
+            turn_timeout: 1,
+            ..SmokeArgs::new(None)
+        },
+        &server.url,
+    )
+    .await
+    .len();
+    server.stop().await;
+    assert!(grid_games >= 6, "{grid_games} grid games");
+    for (bot, timeout, message) in [
+        (
+            "while read l; do echo N; done",
+            "30",
+            "the program's answer was refused as an illegal move",
+        ),
+        ("sleep 300", "2", "did not answer within 2 s"),
+    ] {
+        let run = lowerbound(&[
+            "smoke",
+            "--family",
+            "grid",
+            "--turn-timeout",
+            timeout,
+            "--exec",
+            bot,
+        ])
+        .await;
+        assert_eq!(run.code, Some(1), "{bot}: {}{}", run.stdout, run.stderr);
+        assert!(run.seconds < 60.0, "{bot}: {:.1} s", run.seconds);
+        assert!(
+            run.stdout
+                .contains(&format!("0 passed, {grid_games} failed")),
+            "{bot}: {}",
+            run.stdout
+        );
+        let fails = run.stdout.lines().filter(|l| l.contains(message)).count();
+        assert_eq!(fails, grid_games, "{bot}: {}", run.stdout);
+        // The table is for people: no nulls, a dash where a failed game has no figure, and
+        // the program named as it was started.
+        assert!(!run.stdout.contains("null"), "{}", run.stdout);
+        assert!(
+            run.stdout
+                .lines()
+                .filter(|l| l.contains("FAIL"))
+                .all(|l| l.contains("  -  ")),
+            "{}",
+            run.stdout
+        );
+        assert!(run.stdout.contains("sleep 300") || run.stdout.contains("while read l"));
+    }
+    // A budget for the whole run: the game being played fails, nothing more is started.
+    let run = lowerbound(&[
+        "smoke",
+        "--family",
+        "grid",
+        "--timeout",
+        "3",
+        "--exec",
+        "sleep 300",
+    ])
+    .await;
+    assert_eq!(run.code, Some(1), "{}{}", run.stdout, run.stderr);
+    assert!(run.seconds < 10.0, "{:.1} s", run.seconds);
+    assert!(
+        run.stdout
+            .contains("the run's budget of 3 s ran out during this game")
+            && run.stdout.contains("0 passed, 1 failed"),
+        "{}",
+        run.stdout
+    );
+    // --fail-fast: one failed row and done.
+    let run = lowerbound(&[
+        "smoke",
+        "--family",
+        "grid",
+        "--fail-fast",
+        "--exec",
+        "read l; exit 4",
+    ])
+    .await;
+    assert_eq!(run.code, Some(1));
+    assert!(
+        run.stdout.contains("0 passed, 1 failed") && run.stdout.contains("exited with status 4"),
+        "{}",
+        run.stdout
+    );
+}
+
+/// Line lengths in the smoke table are decimals; `--json` keeps the exact fractions.
+#[tokio::test]
+async fn the_smoke_table_shows_decimals_and_the_json_exact_fractions() {
+    let run = lowerbound(&["smoke", "--adversary", "line/door@1"]).await;
+    assert_eq!(run.code, Some(0), "{}{}", run.stdout, run.stderr);
+    let path_cells: Vec<&str> = run
+        .stdout
+        .lines()
+        .filter_map(|l| l.split("path ").nth(1))
+        .map(|rest| rest.split_whitespace().next().unwrap())
+        .collect();
+    assert!(!path_cells.is_empty(), "{}", run.stdout);
+    for cell in &path_cells {
+        assert!(
+            !cell.contains('/') && cell.parse::<f64>().is_ok(),
+            "{cell} is not a decimal"
+        );
+    }
+    let run = lowerbound(&["smoke", "--adversary", "line/door@1", "--json"]).await;
+    assert_eq!(run.code, Some(0));
+    for line in run.stdout.lines() {
+        let row: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(row["ok"], true);
+        let path = row["result"]["certificate"]["path"].as_str().unwrap();
+        assert!(
+            lowerbound::game::ratio::Ratio::parse(path).is_some(),
+            "{path}"
+        );
+    }
 }
