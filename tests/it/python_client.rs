@@ -10,6 +10,12 @@ fn client_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("clients/python")
 }
 
+/// The package's source (`clients/python/src/lowerbound`): what `pip install ./clients/python`
+/// installs, imported from the checkout without installing it.
+fn package_dir() -> PathBuf {
+    client_dir().join("src")
+}
+
 fn have_python() -> bool {
     let found = std::process::Command::new("python3")
         .arg("--version")
@@ -27,6 +33,8 @@ async fn python(args: &[&str]) -> String {
         .args(args)
         // No __pycache__ in the source tree.
         .env("PYTHONDONTWRITEBYTECODE", "1")
+        // The examples import the package as if installed.
+        .env("PYTHONPATH", package_dir())
         .output()
         .await
         .expect("python3 runs");
@@ -139,7 +147,7 @@ async fn the_python_library_follows_the_protocol() {
         return;
     }
     let app = TestApp::start().await;
-    let dir = client_dir();
+    let dir = package_dir();
     let out = python(&["-c", LIBRARY_CHECK, dir.to_str().unwrap(), &app.url]).await;
     assert_eq!(out.trim(), "ok");
     app.stop().await;

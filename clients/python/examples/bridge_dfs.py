@@ -13,7 +13,9 @@ import sys
 STEP = {"N": (0, 1), "E": (1, 0), "S": (0, -1), "W": (-1, 0)}
 BACK = {"N": "S", "E": "W", "S": "N", "W": "E"}
 
-free, visited, trail = set(), set(), []  # trail: the moves that led here, to walk back
+free: set[tuple[int, int]] = set()
+visited: set[tuple[int, int]] = set()
+trail: list[str] = []  # the moves that led here, to walk back
 for line in sys.stdin:
     turn = json.loads(line)
     if "problem" in turn:  # cannot happen for DFS; say why and stop

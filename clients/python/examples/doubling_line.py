@@ -8,16 +8,25 @@ length 2^i + 2^(i-1) = 3 * 2^(i-1), toward + for even i and - for odd i (the fir
 has length 1). The last line printed is the result summary as JSON.
 """
 
+from __future__ import annotations
+
 import argparse
 import json
 import os
 import sys
+from pathlib import Path
+from typing import Dict, Iterator
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from lowerbound import Game  # noqa: E402
+try:
+    from lowerbound import Game
+except ImportError:  # a checkout without `pip install -e ./clients/python`: use its source
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+    from lowerbound import Game
+
+from lowerbound.bot import parse_params
 
 
-def doubling():
+def doubling() -> Iterator[Dict[str, str]]:
     """The commands of the doubling strategy, forever."""
     yield {"dir": "+", "length": "1"}
     i = 1
@@ -26,19 +35,8 @@ def doubling():
         i += 1
 
 
-def parse_params(pairs):
-    params = {}
-    for pair in pairs:
-        key, _, value = pair.partition("=")
-        try:
-            params[key] = json.loads(value)
-        except ValueError:
-            params[key] = value
-    return params
-
-
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main() -> int:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--server", default=os.environ.get("LOWERBOUND_SERVER", "http://127.0.0.1:8080"))
     ap.add_argument("--param", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
