@@ -131,7 +131,7 @@ pub const UNKNOWN_ENTRY: Entry = Entry {
 /// refutation cell + 1 (bits 8..16, 0 = none), lo (bits 16..32), hi (bits 32..48) and
 /// commit_from (bits 48..64, 0 = nothing known) as `i16`. Plain integers, so that a table is allocated
 /// zeroed and its pages are only touched when used.
-type Slot = [u64; 3];
+pub type Slot = [u64; 3];
 
 fn clamp16(v: i32) -> i16 {
     v.clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16
@@ -324,6 +324,51 @@ impl Memo {
     }
 }
 
+impl Memo {
+    /// Calls `f` with the occupied slots of each shard in turn, copied under the shard's lock
+    /// (so the search may go on meanwhile); stops at the first error.
+    pub fn for_each_shard<E>(&self, f: impl FnMut(&[Slot]) -> Result<(), E>) -> Result<(), E> {
+        for_each_occupied(&self.shards, memo_empty, f)
+    }
+
+    /// Puts back a slot that [`Memo::for_each_shard`] gave: what it says is learnt again.
+    pub fn restore(&self, s: Slot) {
+        if memo_empty(&s) {
+            return;
+        }
+        let refutation = slot_refutation(&s).checked_sub(1).map(u32::from);
+        let need = Interval {
+            lo: widen(slot_lo(&s)),
+            hi: widen(slot_hi(&s)),
+        };
+        self.learn(
+            s[0],
+            s[1],
+            slot_at(&s) - 1,
+            need,
+            widen(slot_commit_from(&s)),
+            refutation,
+        );
+    }
+}
+
+/// The occupied slots of each shard, copied under its lock, given to `f` one shard at a time.
+fn for_each_occupied<S: Copy, E>(
+    shards: &[Mutex<Shard<S>>],
+    empty: impl Fn(&S) -> bool,
+    mut f: impl FnMut(&[S]) -> Result<(), E>,
+) -> Result<(), E> {
+    let mut copy = Vec::new();
+    for shard in shards {
+        copy.clear();
+        let shard = shard.lock().unwrap_or_else(|e| e.into_inner());
+        copy.extend(shard.slots.iter().filter(|s| !empty(s)).copied());
+        drop(shard);
+        f(&copy)?;
+    }
+    Ok(())
+}
+
 /// What the [`OptCache`] knows about OPT of a polygon: `lo <= OPT <= hi` (exact when equal).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct OptBounds {
@@ -435,6 +480,21 @@ impl OptCache {
                     }
                 }
             }
+        }
+    }
+}
+
+impl OptCache {
+    /// Calls `f` with the occupied slots (`[polygon, packed bounds]`) of each shard in turn,
+    /// copied under the shard's lock; stops at the first error.
+    pub fn for_each_shard<E>(&self, f: impl FnMut(&[[u64; 2]]) -> Result<(), E>) -> Result<(), E> {
+        for_each_occupied(&self.shards, opt_empty, f)
+    }
+
+    /// Puts back a slot that [`OptCache::for_each_shard`] gave.
+    pub fn restore(&self, s: [u64; 2]) {
+        if !opt_empty(&s) {
+            self.put(s[0], OptBounds::unpack(s[1]));
         }
     }
 }

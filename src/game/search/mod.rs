@@ -33,6 +33,7 @@
 //! others, and cancelled results are never stored.
 
 pub mod board;
+pub mod checkpoint;
 pub mod memo;
 pub mod strategy;
 pub mod tours;
@@ -43,6 +44,11 @@ use rayon::prelude::*;
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use tours::{Tours, cheap_opt_bound, completion_lower_bound, greedy_completion, greedy_tour};
+
+/// The version of the search's model and memo layout: a checkpoint ([`checkpoint`]) is read
+/// only by the version that wrote it. Raise it whenever a change alters what a memo entry or
+/// an OPT entry means (the model, the key, the packing).
+pub const SEARCH_VERSION: u32 = 1;
 
 /// The question: does an adversary in the box certify `num/den`?
 #[derive(Clone, Debug)]
