@@ -14,6 +14,7 @@
 //!
 //! Everything here is pure and deterministic.
 
+mod blocks;
 mod bounds;
 mod exact;
 mod graph;
@@ -74,10 +75,39 @@ pub enum CertifyError {
 /// The witness is the shorter of the heuristic tour and, on polygons of at most
 /// [`MAX_EXACT_CELLS`] cells whose heuristic tour does not already meet the lower bound, an
 /// exact tour found within [`CERTIFY_NODES`] search nodes; in that case OPT is proved by
-/// exhaustive search and becomes the lower bound. The witness is always verified (in release
-/// builds too: the check is linear and cheap next to finding the tour), and an error is
-/// returned instead of a certificate that does not check.
+/// exhaustive search and becomes the lower bound. When that leaves OPT open, the polygon is
+/// certified block by block (OPT is the sum of the OPTs of the parts that cut cells separate,
+/// `blocks`), which makes it exact whenever every part is small. The witness is always
+/// verified (in release builds too: the check is linear and cheap next to finding the tour),
+/// and an error is returned instead of a certificate that does not check.
 pub fn certify(p: &Polygon, start: Cell) -> Result<Certificate, CertifyError> {
+    let whole = certify_whole(p, start)?;
+    if whole.exact {
+        return Ok(whole);
+    }
+    let Some(split) = blocks::certify_by_blocks(p, start) else {
+        return Ok(whole);
+    };
+    let split = split?;
+    let lower_bound = whole.lower_bound.max(split.lower_bound);
+    let witness = if split.length < whole.length {
+        verify_witness(p, start, &split.witness)?;
+        split.witness
+    } else {
+        whole.witness
+    };
+    let length = witness.len() as u64;
+    Ok(Certificate {
+        length,
+        lower_bound,
+        exact: lower_bound == length,
+        witness,
+    })
+}
+
+/// [`certify`] of `p` as one piece: the heuristic tour, the counting bounds, and the exact
+/// search on small polygons.
+fn certify_whole(p: &Polygon, start: Cell) -> Result<Certificate, CertifyError> {
     if !p.contains(start) {
         return Err(CertifyError::StartOutside(start));
     }

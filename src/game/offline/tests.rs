@@ -575,3 +575,75 @@ fn exact_search_solves_20_cell_polyominoes_within_the_default_budget() {
         assert!(len(&opt) <= len(&heuristic_tour(&p, s).unwrap()));
     }
 }
+
+/// OPT is additive over the blocks: the block-by-block certificate of small random polygons,
+/// from every kind of start, is a verified tour of exactly OPT with OPT as its lower bound.
+#[test]
+fn the_blocks_certificate_is_opt_on_small_polygons() {
+    let mut rng = Pcg64::seed_from_u64(7);
+    let mut split = 0;
+    for i in 0..400 {
+        let p = random_polyomino(&mut rng, 4 + i % 14, i % 5 == 0);
+        let cells = p.sorted_cells();
+        let s = cells[rng.random_range(0..cells.len())];
+        let opt = len(&exact_tour(&p, s, SearchLimit::default()).unwrap());
+        let Some(cert) = blocks::certify_by_blocks(&p, s) else {
+            continue;
+        };
+        split += 1;
+        let cert = cert.unwrap();
+        verify_witness(&p, s, &cert.witness).unwrap();
+        assert_eq!(
+            (cert.length, cert.lower_bound),
+            (opt, opt),
+            "{:?}",
+            p.drawing(s).rows
+        );
+        assert!(cert.exact);
+    }
+    assert!(split > 200, "only {split} polygons had more than one block");
+}
+
+/// The final polygon of a `grid/simple-search@1` game of three blocks (27 cells) that the
+/// single exact search left open (tour 36, bound 34): block by block, OPT is exact.
+#[test]
+fn chained_blocks_get_an_exact_opt() {
+    let rows = [
+        "#########",
+        "#S...####",
+        "#...#####",
+        "#......##",
+        "#.#...###",
+        "###.....#",
+        "###.#..##",
+        "#####..##",
+        "#########",
+    ];
+    let (p, starts) = Polygon::from_rows(&rows, Cell::ORIGIN);
+    let start = starts[0];
+    assert_eq!(p.len(), 27);
+    let whole = certify_whole(&p, start).unwrap();
+    assert!(
+        !whole.exact,
+        "the single search now settles it: pick a harder polygon"
+    );
+    let cert = certify(&p, start).unwrap();
+    verify_witness(&p, start, &cert.witness).unwrap();
+    assert!(cert.exact, "{cert:?}");
+    assert_eq!(cert.length, cert.lower_bound);
+    assert!(cert.length <= whole.length && cert.lower_bound >= whole.lower_bound);
+}
+
+/// A corridor of 100 000 cells with a room at each end: deep block trees need no deep stack.
+#[test]
+fn a_long_corridor_of_blocks_certifies_without_recursion() {
+    let mut cells: Vec<Cell> = (0..100_000).map(|x| Cell::new(x, 0)).collect();
+    for x in [0, 99_998] {
+        cells.extend([Cell::new(x, 1), Cell::new(x + 1, 1)]);
+    }
+    let p = Polygon::new(cells);
+    let cert = certify(&p, Cell::ORIGIN).unwrap();
+    assert!(cert.exact);
+    // Each room is a 2x2 square (OPT 4), the corridor between them 99 997 bridges.
+    assert_eq!(cert.length, 4 + 4 + 2 * 99_997);
+}
