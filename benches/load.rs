@@ -226,6 +226,7 @@ async fn start_server(database_url: &str) -> (SocketAddr, Arc<LiveGames>, Cancel
         // The ceiling and the game routes are measured without per-client limits: the load
         // comes from one address on purpose.
         limits: unlimited(),
+        metrics_on_main: true,
     };
     let ceiling = Router::new()
         .route("/bench/trivial", axum::routing::post(trivial))

@@ -9,6 +9,7 @@ pub mod client;
 pub mod game;
 pub mod http;
 pub mod live;
+pub mod metrics;
 pub mod render;
 pub mod search_cli;
 pub mod store;
@@ -32,6 +33,8 @@ pub struct Config {
     pub limits: Limits,
     /// A switch that makes store writes fail on demand (tests only; `None` in production).
     pub store_faults: Option<store::FaultSwitch>,
+    /// Serve `/metrics` on this address instead of the API's (`serve --metrics-listen`).
+    pub metrics_listen: Option<std::net::SocketAddr>,
 }
 
 impl Config {
@@ -41,6 +44,7 @@ impl Config {
             database_url: database_url.into(),
             limits: Limits::default(),
             store_faults: None,
+            metrics_listen: None,
         }
     }
 }
@@ -82,9 +86,28 @@ pub async fn run_with_ready(
         sockets: TaskTracker::new(),
         tournaments: tournaments.clone(),
         limits: config.limits,
+        metrics_on_main: config.metrics_listen.is_none(),
     };
     let cancel = state.shutdown.clone();
     let sockets = state.sockets.clone();
+    let metrics_server = match config.metrics_listen {
+        Some(addr) => {
+            let listener = TcpListener::bind(addr).await.map_err(|e| {
+                RunError::Io(std::io::Error::new(
+                    e.kind(),
+                    format!("cannot listen on {addr} for the metrics: {e}"),
+                ))
+            })?;
+            let router = http::ops::metrics_router(state.clone());
+            let stop = cancel.clone();
+            Some(tokio::spawn(async move {
+                axum::serve(listener, router)
+                    .with_graceful_shutdown(async move { stop.cancelled().await })
+                    .await
+            }))
+        }
+        None => None,
+    };
     let router = app(state);
     ready();
     http::serve::serve(listener, router, &config.limits, async move {
@@ -93,6 +116,9 @@ pub async fn run_with_ready(
     })
     .await
     .map_err(RunError::Io)?;
+    if let Some(server) = metrics_server {
+        let _ = server.await;
+    }
     sockets.close();
     sockets.wait().await;
     tournaments.close().await;

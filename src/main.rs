@@ -32,6 +32,15 @@ enum Command {
         database_url: String,
         #[command(flatten)]
         limits: lowerbound::http::limits::LimitArgs,
+        /// Serve `/metrics` on this address instead of the API's (for operators who do not
+        /// expose their metrics publicly).
+        #[arg(long, env = "LOWERBOUND_METRICS_LISTEN", value_name = "ADDR")]
+        metrics_listen: Option<SocketAddr>,
+        /// How log lines are written: `text` for people, or `json` (one object per line,
+        /// with an access line per request: request id, method, route, status, latency).
+        #[arg(long, env = "LOWERBOUND_LOG_FORMAT", default_value = "text",
+              value_parser = ["text", "json"])]
+        log_format: String,
     },
     /// Play a reference strategy against an adversary on a server and print the result.
     Play(lowerbound::client::PlayArgs),
@@ -131,7 +140,17 @@ async fn run_async(command: Command) -> ExitCode {
             listen,
             database_url,
             limits,
-        } => serve(listen, database_url, limits.limits()).await,
+            metrics_listen,
+            log_format,
+        } => {
+            init_logging(log_format == "json");
+            let config = lowerbound::Config {
+                limits: limits.limits(),
+                metrics_listen,
+                ..lowerbound::Config::new(database_url)
+            };
+            serve(listen, config).await
+        }
         Command::Play(args) => match lowerbound::client::play(&args).await {
             Ok(code) => code,
             Err(e) => {
@@ -245,14 +264,28 @@ async fn render(
     }
 }
 
-async fn serve(listen: SocketAddr, database_url: String, limits: lowerbound::Limits) -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "lowerbound=info,tower_http=warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+/// Logs to standard error, filtered by `RUST_LOG` if set. As text (for people) the access
+/// log is off unless `RUST_LOG` asks for `lowerbound::access`; as JSON (for log collectors)
+/// every request has its line.
+fn init_logging(json: bool) {
+    let default = if json {
+        "lowerbound=info,tower_http=warn"
+    } else {
+        "lowerbound=info,lowerbound::access=warn,tower_http=warn"
+    };
+    let filter =
+        tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| default.into());
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    if json {
+        builder.json().flatten_event(true).init();
+    } else {
+        builder.init();
+    }
+}
+
+async fn serve(listen: SocketAddr, config: lowerbound::Config) -> ExitCode {
     let listener = match TcpListener::bind(listen).await {
         Ok(l) => l,
         Err(e) => {
@@ -261,10 +294,6 @@ async fn serve(listen: SocketAddr, database_url: String, limits: lowerbound::Lim
         }
     };
     let addr = listener.local_addr().map_or(listen, |a| a);
-    let config = lowerbound::Config {
-        limits,
-        ..lowerbound::Config::new(database_url)
-    };
     // Print the address only once the store is open and the server accepts connections.
     let ready = move || {
         use std::io::Write;

@@ -24,6 +24,7 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(get_result))
         .routes(routes!(get_replay))
         .routes(routes!(get_picture))
+        .routes(routes!(get_picture_png))
         .routes(routes!(super::ws::game_socket))
 }
 
@@ -202,6 +203,12 @@ pub(super) fn move_error(e: MoveError) -> ApiError {
 }
 
 fn store_error(e: crate::store::StoreError) -> ApiError {
+    if let crate::store::StoreError::Conflict { game, .. } = &e {
+        return ApiError::GameContended(format!(
+            "other server instances stored requests of game {game} while this one judged \
+             yours, several times over; nothing of it was applied: retry the same request"
+        ));
+    }
     tracing::warn!(error = %e, "store failure");
     ApiError::StoreUnavailable
 }
@@ -213,7 +220,7 @@ async fn live_game(
 ) -> Result<std::sync::Arc<tokio::sync::Mutex<crate::live::LiveGame>>, ApiError> {
     state
         .live
-        .get(id)
+        .get_current(id)
         .await
         .map_err(store_error)?
         .ok_or_else(|| ApiError::GameNotFound(id.to_string()))
@@ -330,6 +337,84 @@ async fn get_picture(
     let svg = crate::render::game_svg(&live.game, &title, live.result.as_deref());
     drop(live);
     Ok(svg_response(svg))
+}
+
+/// The most pixels a PNG picture may have (4096 x 4096): rasterising is work the server does
+/// for anyone who asks, so it is bounded.
+pub const MAX_PNG_PIXELS: u64 = 1 << 24;
+
+/// `?scale=S` for the PNG picture: its schema for the document. The query is read by hand
+/// ([`png_scale`]), so that a bad value gets a problem that says what is accepted.
+#[allow(dead_code)]
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct PngQuery {
+    /// Pixels per SVG unit, 0.25 to 4 (default 1).
+    #[param(minimum = 0.25, maximum = 4.0)]
+    pub scale: Option<f64>,
+}
+
+/// The picture of `GET /v1/games/{id}/picture.svg` as a PNG (rasterised by the server, with
+/// its fonts), `scale` pixels per SVG unit.
+#[utoipa::path(get, path = "/v1/games/{id}/picture.png", tag = "games",
+    params(("id" = String, Path, description = "The game id"), PngQuery),
+    responses(
+        (status = 200, description = "A PNG picture", content_type = "image/png", body = Vec<u8>),
+        (status = 400, description = "validation_failed: a scale outside 0.25 to 4, or a picture over 16 777 216 pixels", content_type = "application/problem+json"),
+        (status = 404, description = "game_not_found", content_type = "application/problem+json"),
+    ))]
+async fn get_picture_png(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    axum::extract::RawQuery(query): axum::extract::RawQuery,
+) -> Result<Response, ApiError> {
+    let scale = png_scale(query.as_deref())?;
+    let handle = live_game(&state, &id).await?;
+    let live = handle.lock().await;
+    let svg = crate::render::game_svg(&live.game, &live.spec.adversary, live.result.as_deref());
+    drop(live);
+    let png = tokio::task::spawn_blocking(move || {
+        crate::render::svg_to_png_bounded(&svg, scale as f32, MAX_PNG_PIXELS)
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("the PNG task failed: {e}")))?
+    .map_err(|e| match e {
+        crate::render::PngError::Size(w, h) => ApiError::Validation(format!(
+            "at scale {scale} the picture would be {w} x {h} pixels, more than the {MAX_PNG_PIXELS} \
+             a PNG may have: ask for a smaller scale, or for the SVG"
+        )),
+        other => ApiError::Internal(other.to_string()),
+    })?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, HeaderValue::from_static("image/png")),
+            (header::CACHE_CONTROL, HeaderValue::from_static("no-store")),
+        ],
+        png,
+    )
+        .into_response())
+}
+
+/// The `scale` of a PNG request's query, or why it is refused.
+fn png_scale(query: Option<&str>) -> Result<f64, ApiError> {
+    let mut scale = 1.0;
+    for pair in query.unwrap_or("").split('&').filter(|p| !p.is_empty()) {
+        let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
+        if key != "scale" {
+            return Err(ApiError::Validation(format!(
+                "unknown query parameter {key:?}: the PNG picture takes only `scale`"
+            )));
+        }
+        scale = match value.parse::<f64>() {
+            Ok(v) if (0.25..=4.0).contains(&v) => v,
+            _ => {
+                return Err(ApiError::Validation(format!(
+                    "`scale` must be a number from 0.25 to 4, not {value:?}"
+                )));
+            }
+        };
+    }
+    Ok(scale)
 }
 
 /// An SVG picture as the answer: drawn from live state, so never cached.

@@ -182,16 +182,28 @@ pub(super) fn request_rate_layer(
     )
 }
 
+/// How much more of a refused body the server reads and discards before it answers (so the
+/// client, which may be writing it all before it reads, gets the answer instead of a reset).
+pub const LINGER_BYTES: usize = 16 << 20;
+
+/// How long the server spends discarding a refused body, at most.
+pub const LINGER_TIME: Duration = Duration::from_secs(5);
+
 /// Reads the whole request body within `limits.body_read_timeout` (and at most
 /// [`super::MAX_BODY_BYTES`]) before the handler runs, so a client dripping its body byte by
 /// byte is cut off: the per-chunk timeouts of the usual layers never fire on a steady drip.
+///
+/// A body over the limit is answered `413 payload_too_large`, but only after the rest of it
+/// has been read and discarded (up to [`LINGER_BYTES`] more, for at most [`LINGER_TIME`]), as
+/// nginx's lingering close does: closing a connection with unread data makes the kernel send
+/// a reset, and a client still writing its body would see a broken pipe, not the problem.
 pub(super) async fn read_body_in_time(timeout: Duration, req: Request, next: Next) -> Response {
     let (parts, mut body) = req.into_parts();
     if body.is_end_stream() {
         return next.run(Request::from_parts(parts, body)).await;
     }
+    let mut buf = Vec::new();
     let read = async {
-        let mut buf = Vec::new();
         while let Some(frame) =
             std::future::poll_fn(|cx| std::pin::Pin::new(&mut body).poll_frame(cx)).await
         {
@@ -207,12 +219,29 @@ pub(super) async fn read_body_in_time(timeout: Duration, req: Request, next: Nex
                 buf.extend_from_slice(&data);
             }
         }
-        Ok(Bytes::from(buf))
+        Ok(())
     };
     match tokio::time::timeout(timeout, read).await {
-        Ok(Ok(bytes)) => {
-            next.run(Request::from_parts(parts, Body::from(bytes)))
+        Ok(Ok(())) => {
+            next.run(Request::from_parts(parts, Body::from(Bytes::from(buf))))
                 .await
+        }
+        Ok(Err(problem @ ApiError::PayloadTooLarge(_))) => {
+            let linger = async {
+                let mut discarded = 0usize;
+                while discarded < LINGER_BYTES {
+                    match std::future::poll_fn(|cx| std::pin::Pin::new(&mut body).poll_frame(cx))
+                        .await
+                    {
+                        Some(Ok(frame)) => {
+                            discarded += frame.data_ref().map_or(0, |d| d.len());
+                        }
+                        Some(Err(_)) | None => return,
+                    }
+                }
+            };
+            let _ = tokio::time::timeout(LINGER_TIME, linger).await;
+            close_after(problem.into_response())
         }
         Ok(Err(problem)) => close_after(problem.into_response()),
         Err(_) => close_after(

@@ -4,6 +4,7 @@ mod adversaries;
 mod games;
 pub mod json;
 pub mod limits;
+pub mod ops;
 mod pictures;
 pub mod problem;
 pub mod serve;
@@ -53,6 +54,8 @@ pub struct AppState {
     pub tournaments: Arc<crate::tournament::Tournaments>,
     /// What one client may do.
     pub limits: limits::Limits,
+    /// Whether `/metrics` is served with the API (else on an address of its own).
+    pub metrics_on_main: bool,
 }
 
 #[derive(OpenApi)]
@@ -93,6 +96,8 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
 pub fn router(state: AppState) -> Router {
     let rate_layer = limits::request_rate_layer(&state.limits, state.shutdown.clone());
     let body_timeout = state.limits.body_read_timeout;
+    let metrics = state.live.metrics().clone();
+    let ops = ops::router(state.clone(), state.metrics_on_main);
     let (router, spec) = api().split_for_parts();
     let spec_json = spec.to_pretty_json().unwrap_or_default();
     router
@@ -119,4 +124,8 @@ pub fn router(state: AppState) -> Router {
         // problem (its detail logged, never shown) and the server goes on.
         .layer(CatchPanicLayer::custom(panic_problem))
         .with_state(state)
+        // Probes come often and from one address: outside the rate limit and the body layers.
+        .merge(ops)
+        // Outermost, so that it measures every answer, the rate limit's refusals included.
+        .layer(axum::middleware::from_fn_with_state(metrics, ops::observe))
 }

@@ -76,10 +76,23 @@ pub enum ApiError {
     /// 503 `store_unavailable`, with `Retry-After`: nothing was applied.
     #[error("the store cannot write right now, so nothing was applied; retry the same request")]
     StoreUnavailable,
+    /// 503 `game_contended`, with `Retry-After`: other server instances kept storing
+    /// requests of this game while this one judged the request; nothing was applied.
+    #[error("{0}")]
+    GameContended(String),
+    /// 503 `not_ready`, with `Retry-After`: the server cannot take moves now (the store does
+    /// not take writes, or the server is shutting down).
+    #[error("{0}")]
+    NotReady(String),
     /// 500 `internal`: a bug. Its detail is logged, never shown.
     #[error("internal error")]
     Internal(String),
 }
+
+/// The stable code of a problem response, put in its extensions so that the metrics layer
+/// can count problems by code without reading the body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProblemCode(pub &'static str);
 
 impl ApiError {
     /// The HTTP status.
@@ -101,7 +114,9 @@ impl ApiError {
             ApiError::RateLimited { .. } | ApiError::TooManyGames(_) => {
                 StatusCode::TOO_MANY_REQUESTS
             }
-            ApiError::StoreUnavailable => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::StoreUnavailable | ApiError::GameContended(_) | ApiError::NotReady(_) => {
+                StatusCode::SERVICE_UNAVAILABLE
+            }
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -126,6 +141,8 @@ impl ApiError {
             ApiError::RateLimited { .. } => "rate_limited",
             ApiError::TooManyGames(_) => "too_many_games",
             ApiError::StoreUnavailable => "store_unavailable",
+            ApiError::GameContended(_) => "game_contended",
+            ApiError::NotReady(_) => "not_ready",
             ApiError::Internal(_) => "internal",
         }
     }
@@ -149,6 +166,8 @@ impl ApiError {
             ApiError::RateLimited { .. } => "Too many requests",
             ApiError::TooManyGames(_) => "Too many running games",
             ApiError::StoreUnavailable => "The store is unavailable",
+            ApiError::GameContended(_) => "The game is being moved elsewhere",
+            ApiError::NotReady(_) => "Not ready",
             ApiError::Internal(_) => "Internal error",
         }
     }
@@ -156,7 +175,9 @@ impl ApiError {
     /// Seconds a client should wait before retrying, where the problem says so.
     pub fn retry_after(&self) -> Option<u64> {
         match self {
-            ApiError::StoreUnavailable => Some(1),
+            ApiError::StoreUnavailable | ApiError::GameContended(_) | ApiError::NotReady(_) => {
+                Some(1)
+            }
             ApiError::RateLimited { retry_after, .. } => Some(*retry_after),
             // A running game ends only when its client plays it out: a minute is a guess,
             // not a promise.
@@ -213,6 +234,7 @@ impl IntoResponse for ApiError {
         if let Some(seconds) = self.retry_after() {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(seconds));
         }
+        response.extensions_mut().insert(ProblemCode(self.code()));
         response
     }
 }

@@ -4,6 +4,7 @@ use super::AppState;
 use super::games::move_error;
 use super::problem::ApiError;
 use crate::live::EncodedReply;
+use crate::metrics::Metrics;
 use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, Query, State};
 use axum::response::Response;
@@ -49,7 +50,7 @@ pub(super) async fn game_socket(
     // Check the game and the token before upgrading, so a bad request gets an HTTP problem.
     let handle = state
         .live
-        .get(&id)
+        .get_current(&id)
         .await
         .map_err(|_| ApiError::StoreUnavailable)?
         .ok_or_else(|| ApiError::GameNotFound(id.clone()))?;
@@ -92,7 +93,19 @@ fn message_rate(limits: &super::limits::Limits) -> Option<MessageRate> {
     ))
 }
 
+/// Counts an open socket in the metrics while it lives.
+struct OpenSocket(prometheus_client::metrics::gauge::Gauge);
+
+impl Drop for OpenSocket {
+    fn drop(&mut self) {
+        self.0.dec();
+    }
+}
+
 async fn serve_socket(state: AppState, id: String, token: String, mut socket: WebSocket) {
+    let gauge = state.live.metrics().websockets.clone();
+    gauge.inc();
+    let _open = OpenSocket(gauge);
     let rate = message_rate(&state.limits);
     let idle = state.limits.ws_idle_timeout;
     // Half the idle time without a message brings a Ping; the whole of it, silence included
@@ -205,8 +218,10 @@ impl Batch {
                 .apply_move_batch(id, Some(token), self.moves)
                 .await
         };
-        let mut replies: Vec<Option<String>> =
-            replies.into_iter().map(|r| Some(reply_frame(r))).collect();
+        let mut replies: Vec<Option<String>> = replies
+            .into_iter()
+            .map(|r| Some(reply_frame(state.live.metrics(), r)))
+            .collect();
         self.slots
             .into_iter()
             .map(|slot| match slot {
@@ -228,36 +243,43 @@ fn refusal(
         use governor::clock::{Clock, DefaultClock};
         let wait = not_until.wait_time_from(DefaultClock::default().now());
         let retry_after = super::limits::retry_after_secs(wait);
-        return Err(error_frame(&ApiError::RateLimited {
-            detail: format!(
-                "this socket sends more than {} messages per second; nothing was applied, \
+        return Err(error_frame(
+            state.live.metrics(),
+            &ApiError::RateLimited {
+                detail: format!(
+                    "this socket sends more than {} messages per second; nothing was applied, \
                  wait {retry_after} s",
-                state.limits.ws_messages_per_second
-            ),
-            retry_after,
-        }));
+                    state.limits.ws_messages_per_second
+                ),
+                retry_after,
+            },
+        ));
     }
     let Message::Text(text) = message else {
-        return Err(error_frame(&ApiError::UnsupportedMediaType(
-            "frames must be text frames holding JSON".into(),
-        )));
+        return Err(error_frame(
+            state.live.metrics(),
+            &ApiError::UnsupportedMediaType("frames must be text frames holding JSON".into()),
+        ));
     };
     match serde_json::from_str(text.as_str()) {
         Ok(ClientFrame::Move { seq, moves }) => Ok((seq, moves)),
-        Err(e) => Err(error_frame(&ApiError::Validation(format!(
-            "a frame must be {{\"type\": \"move\", \"seq\": k, \"moves\": M}}: {e}"
-        )))),
+        Err(e) => Err(error_frame(
+            state.live.metrics(),
+            &ApiError::Validation(format!(
+                "a frame must be {{\"type\": \"move\", \"seq\": k, \"moves\": M}}: {e}"
+            )),
+        )),
     }
 }
 
 /// The server frame answering one move request.
-fn reply_frame(reply: Result<EncodedReply, crate::live::MoveError>) -> String {
+fn reply_frame(metrics: &Metrics, reply: Result<EncodedReply, crate::live::MoveError>) -> String {
     match reply {
         Ok(EncodedReply::Ok(body)) => observation_frame(&body),
         Ok(EncodedReply::Illegal { detail, fields }) => {
-            error_frame(&ApiError::IllegalMove { detail, fields })
+            error_frame(metrics, &ApiError::IllegalMove { detail, fields })
         }
-        Err(e) => error_frame(&move_error(e)),
+        Err(e) => error_frame(metrics, &move_error(e)),
     }
 }
 
@@ -273,6 +295,8 @@ fn observation_frame(body: &[u8]) -> String {
     frame
 }
 
-fn error_frame(e: &ApiError) -> String {
+/// `{"type": "error", "problem": ...}`, counted in the metrics' problems.
+fn error_frame(metrics: &Metrics, e: &ApiError) -> String {
+    metrics.problem(e.code());
     json!({"type": "error", "problem": e.to_problem()}).to_string()
 }

@@ -4,11 +4,22 @@
 //! game's requests are applied and made durable strictly in `seq` order; different games never
 //! wait for each other. A game not in memory (after a restart, or evicted after a store
 //! failure) is rebuilt from the store by replaying its accepted requests.
+//!
+//! Several instances on one shared store (PostgreSQL) each cache the games they are asked
+//! about, and any of them may be asked about any game. The store is the arbiter: a move is
+//! stored only if the game still has as many requests stored as the cache had when it applied
+//! the move (compared and set in the commit's own statement), so a cache that another instance
+//! has overtaken is found out by its own write, reloaded, and the request judged again on the
+//! game as stored: it gets the reply a single server would give. Reads (snapshot, result,
+//! picture, the WebSocket's token check) first ask the store how many requests it holds, and
+//! reload a cache that is behind. With an SQLite file, which one process serves, the cache is
+//! the truth and none of this is paid.
 
 use crate::game::adversary::SetupError;
 use crate::game::engine::{Game, GameSpec, GameStatus};
 use crate::game::grid::Cell;
 use crate::game::offline::{self, Certificate};
+use crate::metrics::Metrics;
 use crate::store::{Ending, FaultSwitch, GameRecord, MoveRecord, Store, StoreError};
 use axum::body::Bytes;
 use rand::RngCore;
@@ -163,7 +174,17 @@ pub struct LiveGames {
     /// Certificates of fixed maps' final polygons by adversary and parameters, shared by
     /// every game on the same map (see [`LiveGames::certify_in_advance`]).
     certified_maps: Mutex<HashMap<String, InAdvance>>,
+    /// The server's metrics.
+    metrics: Arc<Metrics>,
+    /// This server's name in the store's `health` table.
+    instance: String,
+    /// The last readiness probe (when it started, its answer), held while one is made.
+    last_probe: tokio::sync::Mutex<Option<(std::time::Instant, Result<(), String>)>>,
 }
+
+/// How many times a move request is judged again after finding its cached game overtaken by
+/// another instance, before it is answered as a conflict to retry.
+const STALE_RETRIES: usize = 4;
 
 /// A new game as the creation reply shows it.
 #[derive(Debug)]
@@ -189,6 +210,7 @@ fn hash_token(token: &str) -> [u8; 32] {
 impl LiveGames {
     /// An empty registry over `store`.
     pub fn new(store: Store) -> LiveGames {
+        let metrics = Arc::new(Metrics::new(store.metrics()));
         LiveGames {
             store,
             games: Mutex::new(HashMap::new()),
@@ -196,7 +218,37 @@ impl LiveGames {
             games_per_client: 0,
             faults: None,
             certified_maps: Mutex::new(HashMap::new()),
+            metrics,
+            instance: uuid::Uuid::new_v4().simple().to_string(),
+            last_probe: tokio::sync::Mutex::new(None),
         }
+    }
+
+    /// The server's metrics.
+    pub fn metrics(&self) -> &Arc<Metrics> {
+        &self.metrics
+    }
+
+    /// Whether the store takes writes now: a write of this instance's `health` row, committed
+    /// (and synced) like a move, or why not. Probes that arrive while one is being made wait
+    /// for the next and share its answer, so a burst of probes costs one write at a time.
+    pub async fn probe(&self) -> Result<(), String> {
+        let asked = std::time::Instant::now();
+        let mut last = self.last_probe.lock().await;
+        // A probe that started after this one was asked has answered it.
+        if let Some((started, answer)) = last.as_ref()
+            && *started >= asked
+        {
+            return answer.clone();
+        }
+        let started = std::time::Instant::now();
+        let answer = match self.check_faults() {
+            Ok(()) => self.store.probe(&self.instance).await,
+            Err(e) => Err(e),
+        }
+        .map_err(|e| e.to_string());
+        *last = Some((started, answer.clone()));
+        answer
     }
 
     /// Starts certifying the final polygon of `game` on a blocking thread if it is fixed before
@@ -353,7 +405,9 @@ impl LiveGames {
             _slot: slot.filter(|_| status == GameStatus::Running),
             certified_in_advance,
         };
+        self.metrics.game_created(&created.adversary);
         if status != GameStatus::Running {
+            self.metrics.game_ended(&created.adversary, status.as_str());
             return Ok(created);
         }
         self.lock_map()
@@ -380,6 +434,44 @@ impl LiveGames {
         // Boxed: loading is the rare path, and its future (the store's query) is kilobytes
         // that every move's task would otherwise carry and copy.
         Box::pin(self.load(id)).await
+    }
+
+    /// The live game `id` as the store has it now: [`LiveGames::get`], except that on a store
+    /// other instances write, a cached game that is behind the store (more requests stored,
+    /// or a token reissued) is reloaded first. For reads, which must show every acknowledged
+    /// move whichever instance acknowledged it.
+    pub async fn get_current(
+        &self,
+        id: &str,
+    ) -> Result<Option<Arc<tokio::sync::Mutex<LiveGame>>>, StoreError> {
+        let cached = self.lock_map().get(id).cloned();
+        let Some(handle) = cached else {
+            return Box::pin(self.load(id)).await;
+        };
+        if !self.store.is_shared() {
+            return Ok(Some(handle));
+        }
+        let Some((stored, token_hash)) = self.store.game_version(id).await? else {
+            return Ok(None);
+        };
+        {
+            let live = handle.lock().await;
+            if live.seq >= stored && live.token_hash == token_hash {
+                drop(live);
+                return Ok(Some(handle));
+            }
+        }
+        self.evict(id, &handle);
+        Box::pin(self.load(id)).await
+    }
+
+    /// Drops game `id` from memory if `handle` is still the one cached (another request may
+    /// have reloaded it meanwhile), so that the next request loads it from the store.
+    fn evict(&self, id: &str, handle: &Arc<tokio::sync::Mutex<LiveGame>>) {
+        let mut map = self.lock_map();
+        if map.get(id).is_some_and(|h| Arc::ptr_eq(h, handle)) {
+            map.remove(id);
+        }
     }
 
     /// [`LiveGames::get`] for a game not in memory: loads and replays it.
@@ -477,60 +569,138 @@ impl LiveGames {
         token: Option<&str>,
         requests: Vec<(u64, Value)>,
     ) -> Vec<Result<EncodedReply, MoveError>> {
+        if !self.store.is_shared() {
+            return match self.apply_batch_once(id, token, requests, false).await {
+                Attempt::Answered(replies) => replies,
+                Attempt::Stale(_) => unreachable!("only a shared store finds a cache stale"),
+            };
+        }
+        // Another instance may have moved the game on: the cached game is then judged stale
+        // (by the store's version check, or a request that only a newer game would accept),
+        // reloaded, and the requests judged again.
+        let n = requests.len();
+        let mut requests = requests;
+        for _ in 0..STALE_RETRIES {
+            let again = requests.clone();
+            match self.apply_batch_once(id, token, requests, true).await {
+                Attempt::Answered(replies) => return replies,
+                Attempt::Stale(_) => requests = again,
+            }
+        }
+        match self.apply_batch_once(id, token, requests, true).await {
+            Attempt::Answered(replies) => replies,
+            Attempt::Stale(e) => fail_each(e, n),
+        }
+    }
+
+    /// One try at a batch. With `shared`, a cached game found to be behind the store is
+    /// evicted and `Attempt::Stale` returned, with nothing answered.
+    async fn apply_batch_once(
+        &self,
+        id: &str,
+        token: Option<&str>,
+        requests: Vec<(u64, Value)>,
+        shared: bool,
+    ) -> Attempt {
         let n = requests.len();
         let handle = match self.get(id).await {
             Ok(Some(handle)) => handle,
             Ok(None) => {
-                return (0..n)
-                    .map(|_| Err(MoveError::NotFound(id.into())))
-                    .collect();
+                return Attempt::Answered(
+                    (0..n)
+                        .map(|_| Err(MoveError::NotFound(id.into())))
+                        .collect(),
+                );
             }
-            Err(e) => return fail_each(e, n),
+            Err(e) => return Attempt::Answered(fail_each(e, n)),
         };
         let mut live = handle.lock().await;
         let mut records = Vec::new();
         // For each reply, how many of `records` it depends on (its request's and earlier ones).
         let mut replies = Vec::with_capacity(n);
+        let loaded_at = live.seq;
         for (seq, moves) in requests {
             let reply = apply_one(&mut live, token, seq, moves, &mut records);
+            // A first request that only a game further on (or with a reissued token) would
+            // accept: the cache may be behind another instance's writes.
+            if shared
+                && records.is_empty()
+                && replies.is_empty()
+                && matches!(
+                    reply,
+                    Err(MoveError::Unauthorized | MoveError::SeqMismatch { .. })
+                )
+                && self.behind_store(id, loaded_at, &live).await
+            {
+                drop(live);
+                self.evict(id, &handle);
+                return Attempt::Stale(StoreError::Conflict {
+                    game: id.to_string(),
+                    seq: loaded_at,
+                });
+            }
             replies.push((reply, records.len()));
         }
         if records.is_empty() {
-            return replies.into_iter().map(|(r, _)| r).collect();
+            return Attempt::Answered(replies.into_iter().map(|(r, _)| r).collect());
         }
         let ended = live.game.status() != GameStatus::Running;
+        let applied: u64 = records.iter().map(|(r, _)| r.applied).sum();
         let appended = match self.check_faults() {
             Ok(()) => self.store.append_moves(id, &records).await,
             Err(e) => Err((0, e)),
         };
         match appended {
             Ok(()) => {
+                self.metrics.moves_applied.inc_by(applied);
                 if ended {
-                    self.lock_map().remove(id);
+                    self.metrics
+                        .game_ended(&live.spec.adversary, live.game.status().as_str());
+                    drop(live);
+                    self.evict(id, &handle);
                 }
-                replies.into_iter().map(|(r, _)| r).collect()
+                Attempt::Answered(replies.into_iter().map(|(r, _)| r).collect())
+            }
+            Err((_, e @ StoreError::Conflict { .. })) => {
+                // Another instance stored a request first: nothing of ours was written, and
+                // the game in memory is ahead of nothing real. Judge the requests again on
+                // the game as stored.
+                drop(live);
+                self.evict(id, &handle);
+                Attempt::Stale(e)
             }
             Err((durable, e)) => {
                 // The game in memory is ahead of the store: drop it, so the next request
                 // rebuilds it from what was acknowledged.
                 drop(live);
-                self.lock_map().remove(id);
+                self.evict(id, &handle);
                 let message = e.to_string();
                 let mut first = Some(e);
-                replies
-                    .into_iter()
-                    .map(|(reply, depends_on)| {
-                        if depends_on <= durable {
-                            return reply;
-                        }
-                        Err(MoveError::Store(
-                            first
-                                .take()
-                                .unwrap_or_else(|| StoreError::Shared(message.clone())),
-                        ))
-                    })
-                    .collect()
+                Attempt::Answered(
+                    replies
+                        .into_iter()
+                        .map(|(reply, depends_on)| {
+                            if depends_on <= durable {
+                                return reply;
+                            }
+                            Err(MoveError::Store(
+                                first
+                                    .take()
+                                    .unwrap_or_else(|| StoreError::Shared(message.clone())),
+                            ))
+                        })
+                        .collect(),
+                )
             }
+        }
+    }
+
+    /// Whether the store holds more requests of game `id` than the cache had (`loaded_at`),
+    /// or another token: then the cache is behind another instance's writes.
+    async fn behind_store(&self, id: &str, loaded_at: u64, live: &LiveGame) -> bool {
+        match self.store.game_version(id).await {
+            Ok(Some((stored, token_hash))) => stored > loaded_at || token_hash != live.token_hash,
+            _ => false,
         }
     }
 
@@ -554,7 +724,11 @@ impl LiveGames {
     /// The result of game `id`: `None` if there is no such game, `Some(None)` while it runs.
     /// An ended game's result is read from the store, without replaying the game.
     pub async fn result(&self, id: &str) -> Result<Option<Option<Arc<Value>>>, StoreError> {
-        let live = self.lock_map().get(id).cloned();
+        // On a shared store another instance may have ended a game cached here as running:
+        // the store says.
+        let live = (!self.store.is_shared())
+            .then(|| self.lock_map().get(id).cloned())
+            .flatten();
         if let Some(handle) = live {
             return Ok(Some(handle.lock().await.result.clone()));
         }
@@ -776,6 +950,14 @@ pub fn replay(record: GameRecord, moves: &[MoveRecord]) -> Result<LiveGame, Stor
         live.last = Some((m.seq, m.moves.clone(), reply));
     }
     Ok(live)
+}
+
+/// One try at a batch of move requests.
+enum Attempt {
+    /// Every request answered.
+    Answered(Vec<Result<EncodedReply, MoveError>>),
+    /// The cached game was behind the store and is evicted; nothing was answered or stored.
+    Stale(StoreError),
 }
 
 /// Why a game could not be created.

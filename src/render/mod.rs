@@ -72,17 +72,41 @@ pub enum PngError {
 /// pixel). Texts are drawn with the system's fonts; on a machine without any font they are
 /// left out.
 pub fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, PngError> {
+    svg_to_png_bounded(svg, scale, u64::MAX)
+}
+
+/// The system's fonts, read once per process (reading them takes longer than drawing most
+/// pictures).
+fn system_fonts() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
+    static FONTS: std::sync::OnceLock<std::sync::Arc<resvg::usvg::fontdb::Database>> =
+        std::sync::OnceLock::new();
+    FONTS
+        .get_or_init(|| {
+            let mut fonts = resvg::usvg::fontdb::Database::new();
+            fonts.load_system_fonts();
+            fonts.set_sans_serif_family("DejaVu Sans");
+            std::sync::Arc::new(fonts)
+        })
+        .clone()
+}
+
+/// [`svg_to_png`], refusing ([`PngError::Size`]) a picture of more than `max_pixels` before
+/// drawing it.
+pub fn svg_to_png_bounded(svg: &str, scale: f32, max_pixels: u64) -> Result<Vec<u8>, PngError> {
     use resvg::{tiny_skia, usvg};
-    let mut options = usvg::Options::default();
-    let fonts = options.fontdb_mut();
-    fonts.load_system_fonts();
-    fonts.set_sans_serif_family("DejaVu Sans");
+    let options = usvg::Options {
+        fontdb: system_fonts(),
+        ..usvg::Options::default()
+    };
     let tree = usvg::Tree::from_str(svg, &options).map_err(|e| PngError::Parse(e.to_string()))?;
     let size = tree.size();
     let (w, h) = (
         (size.width() * scale).ceil() as u32,
         (size.height() * scale).ceil() as u32,
     );
+    if u64::from(w) * u64::from(h) > max_pixels {
+        return Err(PngError::Size(w, h));
+    }
     let mut pixmap = tiny_skia::Pixmap::new(w, h).ok_or(PngError::Size(w, h))?;
     pixmap.fill(tiny_skia::Color::WHITE);
     resvg::render(

@@ -14,6 +14,7 @@ pub use sqlite::SqliteStore;
 
 use crate::game::engine::GameStatus;
 use serde_json::Value;
+use std::time::{SystemTime, UNIX_EPOCH};
 
 /// One backend's schema migrations, compiled into the binary: `(version, description, SQL)`,
 /// in the order of their files in `migrations/<backend>/`. Built at run time rather than by
@@ -104,6 +105,32 @@ pub enum StoreError {
     /// (the requests of one WebSocket batch share their store write).
     #[error("storage failed: {0}")]
     Shared(String),
+    /// Another instance stored a move request of this game first (its cache was behind):
+    /// nothing was written; the game is to be reloaded and the request judged again.
+    #[error("another instance stored request {seq} of game {game} first")]
+    Conflict {
+        /// The game.
+        game: String,
+        /// The seq of the first request that was not stored.
+        seq: u64,
+    },
+    /// The lock file beside an SQLite database could not be opened or locked.
+    #[error("{0}")]
+    Lock(String),
+    /// Another process already serves this SQLite file.
+    #[error(
+        "the SQLite database {path} is already served by another process ({holder} holds the \
+         lock {lock}): one process per SQLite file. Stop that process, or run several \
+         instances on one PostgreSQL database (--database-url postgres://USER:PASSWORD@HOST/DATABASE)"
+    )]
+    AlreadyServed {
+        /// The database file.
+        path: String,
+        /// The lock file.
+        lock: String,
+        /// Who holds it: `pid 1234`, or `a process` when the lock file does not say.
+        holder: String,
+    },
     /// The URL names no supported database.
     #[error(
         "unsupported database URL {0:?}: use sqlite://PATH (add ?mode=rwc to create it) or \
@@ -179,14 +206,17 @@ impl Store {
     ) -> Result<(), StoreError> {
         match self {
             Store::Sqlite(s) => s.append_move(game_id, mv, ending).await,
-            Store::Postgres(s) => s.append_move(game_id, mv, ending).await,
+            Store::Postgres(s) => {
+                Box::pin(s.append_moves(game_id, &[(mv.clone(), ending.cloned())])).await
+            }
         }
     }
 
     /// Appends several accepted move requests of one game, in order, each with the game's end
     /// if it ended with it. `Err((durable, e))`: the first `durable` requests are stored, the
-    /// rest are not (SQLite writes them all in one transaction of one group commit, so there
-    /// `durable` is 0; PostgreSQL appends them one after the other).
+    /// rest are not (both backends write them all in one transaction of one group commit, so
+    /// `durable` is 0). On PostgreSQL the requests are stored only if the game still has as
+    /// many requests stored as the first one's seq: otherwise `StoreError::Conflict`.
     pub async fn append_moves(
         &self,
         game_id: &str,
@@ -196,17 +226,44 @@ impl Store {
             Store::Sqlite(s) => s.append_moves(game_id, batch).await.map_err(|e| (0, e)),
             // Boxed: sqlx's query futures are kilobytes, and this future is part of every
             // move's task; unboxed, SQLite's moves would copy PostgreSQL's future size around.
-            Store::Postgres(s) => {
-                Box::pin(async move {
-                    for (i, (mv, ending)) in batch.iter().enumerate() {
-                        s.append_move(game_id, mv, ending.as_ref())
-                            .await
-                            .map_err(|e| (i, e))?;
-                    }
-                    Ok(())
-                })
+            Store::Postgres(s) => Box::pin(s.append_moves(game_id, batch))
                 .await
-            }
+                .map_err(|e| (0, e)),
+        }
+    }
+
+    /// Whether other server instances may write this store (PostgreSQL): a game cached in
+    /// memory may then be behind it. An SQLite file has one server, which its lock ensures.
+    pub fn is_shared(&self) -> bool {
+        matches!(self, Store::Postgres(_))
+    }
+
+    /// How many move requests game `id` has stored and its token's hash, as the store has
+    /// them now (`None`: no such game): what tells a cached game that it is behind.
+    pub async fn game_version(&self, id: &str) -> Result<Option<(u64, [u8; 32])>, StoreError> {
+        match self {
+            Store::Sqlite(s) => Box::pin(s.game_version(id)).await,
+            Store::Postgres(s) => Box::pin(s.game_version(id)).await,
+        }
+    }
+
+    /// Writes this instance's `health` row and waits until it is committed (and synced, on
+    /// SQLite, like a move): the readiness probe's proof that the store takes writes.
+    pub async fn probe(&self, instance: &str) -> Result<(), StoreError> {
+        let at_ms = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_millis() as i64);
+        match self {
+            Store::Sqlite(s) => Box::pin(s.probe(instance, at_ms)).await,
+            Store::Postgres(s) => Box::pin(s.probe(instance, at_ms)).await,
+        }
+    }
+
+    /// What the store measures of its group commits.
+    pub fn metrics(&self) -> &crate::metrics::StoreMetrics {
+        match self {
+            Store::Sqlite(s) => &s.metrics,
+            Store::Postgres(s) => &s.metrics,
         }
     }
 

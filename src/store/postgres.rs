@@ -6,10 +6,14 @@
 //! server's default, so a commit has reached the server's disk when it returns.
 
 use super::{Ending, GameRecord, MoveRecord, StoreError, game_from_row, move_from_row};
+use crate::metrics::StoreMetrics;
 use sqlx::PgPool;
+use sqlx::Row;
 use sqlx::postgres::{PgConnectOptions, PgPoolOptions};
 use std::str::FromStr;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::sync::Arc;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use tokio::sync::{Semaphore, mpsc, oneshot};
 
 /// The schema, one migration per file of `migrations/postgres/` (see [`super::migrator`]).
 pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
@@ -23,13 +27,64 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
         "tournaments",
         include_str!("../../migrations/postgres/0002_tournaments.sql"),
     ),
+    (
+        3,
+        "game versions",
+        include_str!("../../migrations/postgres/0003_game_versions.sql"),
+    ),
 ];
+
+/// The most games' appends one group commit takes.
+const MAX_GROUP: usize = 512;
+
+/// How many group commits may be in flight at once, each on its own connection: while one
+/// waits for the server's disk, the next group is already on its way.
+const GROUPS_IN_FLIGHT: usize = 2;
 
 /// Games in a PostgreSQL database.
 #[derive(Clone, Debug)]
 pub struct PostgresStore {
     pub(super) pool: PgPool,
+    /// The queue of the group-commit task.
+    appends: mpsc::UnboundedSender<PgAppend>,
+    /// What the group commits measure.
+    pub(super) metrics: StoreMetrics,
 }
+
+/// One game's move requests waiting for their group commit: stored all together, and only if
+/// the game is still at `first_seq` in the database.
+#[derive(Debug)]
+struct PgAppend {
+    game_id: String,
+    first_seq: u64,
+    rows: Vec<(MoveRecord, Option<Ending>)>,
+    done: oneshot::Sender<Result<(), StoreError>>,
+}
+
+/// The group commit: every game's version is compared and set, its move requests inserted and
+/// its end recorded, in one statement (so one round trip and one commit for the whole group).
+/// A game whose stored `next_seq` is not the one its appender saw is left untouched and not
+/// returned: another instance stored a request of it first.
+const GROUP_COMMIT: &str = "
+WITH batch AS (
+    SELECT * FROM UNNEST($1::text[], $2::bigint[], $3::bigint[], $4::text[], $5::text[])
+        AS b(game_id, first_seq, next_seq, status, result)
+), versioned AS (
+    UPDATE games g
+       SET next_seq = b.next_seq,
+           status = COALESCE(b.status, g.status),
+           result = COALESCE(b.result, g.result)
+      FROM batch b
+     WHERE g.id = b.game_id AND g.next_seq = b.first_seq
+    RETURNING g.id
+), inserted AS (
+    INSERT INTO moves (game_id, seq, moves, applied)
+    SELECT m.game_id, m.seq, m.moves, m.applied
+      FROM UNNEST($6::text[], $7::bigint[], $8::text[], $9::bigint[])
+        AS m(game_id, seq, moves, applied)
+     WHERE m.game_id IN (SELECT id FROM versioned)
+)
+SELECT id FROM versioned";
 
 impl PostgresStore {
     /// Connects to `url` (`postgres://USER:PASSWORD@HOST:PORT/DATABASE`, with the usual query
@@ -47,7 +102,77 @@ impl PostgresStore {
             .connect_with(options)
             .await?;
         super::migrator(MIGRATIONS).run(&pool).await?;
-        Ok(PostgresStore { pool })
+        let metrics = StoreMetrics::default();
+        let (appends, queue) = mpsc::unbounded_channel();
+        tokio::spawn(group_commits(pool.clone(), queue, metrics.clone()));
+        Ok(PostgresStore {
+            pool,
+            appends,
+            metrics,
+        })
+    }
+
+    /// Appends one game's move requests (in order, each with the game's end if it ended with
+    /// it), if the game is still at the seq of the first: `Err(StoreError::Conflict)` when
+    /// another instance stored a request of it meanwhile (then nothing was written).
+    pub(super) async fn append_moves(
+        &self,
+        game_id: &str,
+        batch: &[(MoveRecord, Option<Ending>)],
+    ) -> Result<(), StoreError> {
+        let Some(first) = batch.first() else {
+            return Ok(());
+        };
+        let (done, stored) = oneshot::channel();
+        let job = PgAppend {
+            game_id: game_id.to_string(),
+            first_seq: first.0.seq,
+            rows: batch.to_vec(),
+            done,
+        };
+        if self.appends.send(job).is_err() {
+            return Err(StoreError::Unsupported("the store is closed"));
+        }
+        stored
+            .await
+            .unwrap_or(Err(StoreError::Unsupported("the store's writer stopped")))
+    }
+
+    /// The number of move requests stored for game `id` and its token's hash, as the
+    /// database has them now (`None`: no such game).
+    pub(super) async fn game_version(
+        &self,
+        id: &str,
+    ) -> Result<Option<(u64, [u8; 32])>, StoreError> {
+        if id.contains('\0') {
+            return Ok(None);
+        }
+        let Some(row) = sqlx::query("SELECT next_seq, token_hash FROM games WHERE id = $1")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?
+        else {
+            return Ok(None);
+        };
+        let seq: i64 = row.try_get("next_seq")?;
+        let hash: Vec<u8> = row.try_get("token_hash")?;
+        let hash: [u8; 32] = hash
+            .try_into()
+            .map_err(|_| StoreError::Corrupt(format!("game {id}: a token hash of another size")))?;
+        Ok(Some((seq as u64, hash)))
+    }
+
+    /// Rewrites `instance`'s `health` row: a write the database must commit.
+    pub(super) async fn probe(&self, instance: &str, at_ms: i64) -> Result<(), StoreError> {
+        sqlx::query(
+            "INSERT INTO health (instance, checked_at) VALUES ($1, $2)
+             ON CONFLICT (instance) DO UPDATE SET checked_at = EXCLUDED.checked_at",
+        )
+        .bind(instance)
+        .bind(at_ms)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
     }
 
     pub(super) async fn create_game(&self, g: &GameRecord) -> Result<(), StoreError> {
@@ -71,32 +196,6 @@ impl PostgresStore {
         .bind(now)
         .execute(&self.pool)
         .await?;
-        Ok(())
-    }
-
-    pub(super) async fn append_move(
-        &self,
-        game_id: &str,
-        mv: &MoveRecord,
-        ending: Option<&Ending>,
-    ) -> Result<(), StoreError> {
-        let mut tx = self.pool.begin().await?;
-        sqlx::query("INSERT INTO moves (game_id, seq, moves, applied) VALUES ($1, $2, $3, $4)")
-            .bind(game_id)
-            .bind(mv.seq as i64)
-            .bind(mv.moves.to_string())
-            .bind(mv.applied as i64)
-            .execute(&mut *tx)
-            .await?;
-        if let Some(end) = ending {
-            sqlx::query("UPDATE games SET status = $1, result = $2 WHERE id = $3")
-                .bind(end.status.as_str())
-                .bind(end.result.to_string())
-                .bind(game_id)
-                .execute(&mut *tx)
-                .await?;
-        }
-        tx.commit().await?;
         Ok(())
     }
 
@@ -140,6 +239,113 @@ impl PostgresStore {
     }
 
     pub(super) async fn close(&self) {
+        // Appends already queued are committed first: the pool waits for its connections.
         self.pool.close().await;
     }
+}
+
+/// The group-commit task: takes every append queued so far (at most [`MAX_GROUP`]), stores
+/// them with one [`GROUP_COMMIT`] statement, answers each, and repeats, with up to
+/// [`GROUPS_IN_FLIGHT`] groups being committed at once. Appends that arrive meanwhile wait for
+/// the next group, so the group grows with the load. Ends when every sender is gone.
+async fn group_commits(
+    pool: PgPool,
+    mut queue: mpsc::UnboundedReceiver<PgAppend>,
+    metrics: StoreMetrics,
+) {
+    let in_flight = Arc::new(Semaphore::new(GROUPS_IN_FLIGHT));
+    loop {
+        let Ok(permit) = in_flight.clone().acquire_owned().await else {
+            return;
+        };
+        let Some(first) = queue.recv().await else {
+            return;
+        };
+        let mut group = vec![first];
+        while group.len() < MAX_GROUP {
+            match queue.try_recv() {
+                Ok(a) => group.push(a),
+                Err(_) => break,
+            }
+        }
+        let pool = pool.clone();
+        let metrics = metrics.clone();
+        tokio::spawn(async move {
+            let moves: usize = group.iter().map(|a| a.rows.len()).sum();
+            let started = Instant::now();
+            let outcome = commit_group(&pool, &group).await;
+            metrics
+                .sync_seconds
+                .observe(started.elapsed().as_secs_f64());
+            match outcome {
+                Ok(stored) => {
+                    metrics.commit_group_moves.observe(moves as f64);
+                    for a in group {
+                        let answer = if stored.contains(&a.game_id) {
+                            Ok(())
+                        } else {
+                            Err(StoreError::Conflict {
+                                game: a.game_id.clone(),
+                                seq: a.first_seq,
+                            })
+                        };
+                        let _ = a.done.send(answer);
+                    }
+                }
+                Err(e) => {
+                    let message = e.to_string();
+                    for a in group {
+                        let _ = a.done.send(Err(StoreError::Shared(message.clone())));
+                    }
+                }
+            }
+            drop(permit);
+        });
+    }
+}
+
+/// Runs [`GROUP_COMMIT`] for `group`; returns the ids of the games it stored.
+async fn commit_group(
+    pool: &PgPool,
+    group: &[PgAppend],
+) -> Result<std::collections::HashSet<String>, StoreError> {
+    let n = group.len();
+    let (mut ids, mut firsts, mut nexts, mut statuses, mut results) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    let (mut move_games, mut seqs, mut texts, mut applied) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for a in group {
+        let ending = a.rows.iter().find_map(|(_, e)| e.as_ref());
+        ids.push(a.game_id.as_str());
+        firsts.push(a.first_seq as i64);
+        nexts.push(a.first_seq as i64 + a.rows.len() as i64);
+        statuses.push(ending.map(|e| e.status.as_str()));
+        results.push(ending.map(|e| e.result.to_string()));
+        for (mv, _) in &a.rows {
+            move_games.push(a.game_id.as_str());
+            seqs.push(mv.seq as i64);
+            texts.push(mv.moves.to_string());
+            applied.push(mv.applied as i64);
+        }
+    }
+    let rows = sqlx::query(GROUP_COMMIT)
+        .bind(&ids)
+        .bind(&firsts)
+        .bind(&nexts)
+        .bind(&statuses)
+        .bind(&results)
+        .bind(&move_games)
+        .bind(&seqs)
+        .bind(&texts)
+        .bind(&applied)
+        .fetch_all(pool)
+        .await?;
+    rows.iter()
+        .map(|r| r.try_get::<String, _>("id").map_err(StoreError::from))
+        .collect()
 }

@@ -22,6 +22,7 @@
 //! append fails), since after a failed fsync the kernel no longer says what reached the disk.
 
 use super::{Ending, GameRecord, MoveRecord, StoreError, game_from_row, move_from_row};
+use sqlx::Row;
 use sqlx::SqlitePool;
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use std::borrow::Cow;
@@ -61,6 +62,11 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
         "tournament claims",
         include_str!("../../migrations/sqlite/0003_tournament_claims.sql"),
     ),
+    (
+        4,
+        "health",
+        include_str!("../../migrations/sqlite/0004_health.sql"),
+    ),
 ];
 
 /// Games in an SQLite file.
@@ -69,6 +75,66 @@ pub struct SqliteStore {
     pub(super) pool: SqlitePool,
     /// The queue of the writer thread that group-commits move appends.
     appends: mpsc::Sender<WriterJob>,
+    /// The lock that makes this process the file's only server, released by `close` (or when
+    /// the last clone is dropped).
+    lock: Arc<std::sync::Mutex<Option<ServerLock>>>,
+    /// What the writer and the flusher measure.
+    pub(super) metrics: crate::metrics::StoreMetrics,
+}
+
+/// An exclusive lock on `<database>-lock` beside the database file, held while the store is
+/// open: a second server on the same file would keep a cache of its own and contradict the
+/// first, so it is refused at start. The lock is the operating system's (released when the
+/// process dies, however it dies); the file holds the holder's pid for the message.
+#[derive(Debug)]
+struct ServerLock {
+    _file: std::fs::File,
+}
+
+impl ServerLock {
+    /// Takes the lock of `database`, or says who holds it.
+    fn take(database: &std::path::Path) -> Result<ServerLock, StoreError> {
+        use std::io::{Read, Seek, Write};
+        let mut lock_path = database.as_os_str().to_owned();
+        lock_path.push("-lock");
+        let lock_path = std::path::PathBuf::from(lock_path);
+        let cannot = |e: std::io::Error| {
+            StoreError::Lock(format!(
+                "cannot lock {} (beside the database, so that one process serves it): {e}",
+                lock_path.display()
+            ))
+        };
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&lock_path)
+            .map_err(cannot)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                let holder = holder
+                    .trim()
+                    .strip_prefix("pid ")
+                    .and_then(|p| p.parse::<u32>().ok())
+                    .map_or_else(|| "a process".to_string(), |p| format!("pid {p}"));
+                return Err(StoreError::AlreadyServed {
+                    path: database.display().to_string(),
+                    lock: lock_path.display().to_string(),
+                    holder,
+                });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(cannot(e)),
+        }
+        // Ours now: say who holds it.
+        let _ = file.set_len(0);
+        let _ = file.rewind();
+        let _ = writeln!(file, "pid {}", std::process::id());
+        Ok(ServerLock { _file: file })
+    }
 }
 
 /// One game's move appends waiting for their group commit: stored all together or not at all.
@@ -76,6 +142,9 @@ pub struct SqliteStore {
 struct Append {
     game_id: String,
     rows: Vec<MoveRow>,
+    /// A readiness probe instead of moves: `game_id` is then the instance whose `health` row
+    /// is rewritten with this time (unix milliseconds), committed and synced like a move.
+    probe_at: Option<i64>,
     done: oneshot::Sender<Result<(), StoreError>>,
 }
 
@@ -113,13 +182,16 @@ struct Flusher {
 }
 
 impl Flusher {
-    fn start(sync: SyncWal) -> std::io::Result<Flusher> {
+    fn start(
+        sync: SyncWal,
+        sync_seconds: prometheus_client::metrics::histogram::Histogram,
+    ) -> std::io::Result<Flusher> {
         let (committed, queue) = mpsc::channel();
         let failure = Arc::new(OnceLock::new());
         let failed = Arc::clone(&failure);
         let thread = std::thread::Builder::new()
             .name("sqlite-flusher".into())
-            .spawn(move || flush_commits(sync, queue, &failed))?;
+            .spawn(move || flush_commits(sync, queue, &failed, sync_seconds))?;
         Ok(Flusher {
             committed,
             thread,
@@ -208,11 +280,6 @@ impl SqliteStore {
             .synchronous(synchronous)
             .busy_timeout(BUSY_TIMEOUT)
             .foreign_keys(true);
-        let pool = SqlitePoolOptions::new()
-            .max_connections(4)
-            .connect_with(options.clone())
-            .await?;
-        super::migrator(MIGRATIONS).run(&pool).await?;
         let path = options.get_filename().to_path_buf();
         if path.as_os_str() == ":memory:" {
             return Err(StoreError::Unsupported(
@@ -220,6 +287,13 @@ impl SqliteStore {
                  file, sqlite://PATH?mode=rwc",
             ));
         }
+        // Before anything touches the file: a second server must not even migrate it.
+        let lock = ServerLock::take(&path)?;
+        let pool = SqlitePoolOptions::new()
+            .max_connections(4)
+            .connect_with(options.clone())
+            .await?;
+        super::migrator(MIGRATIONS).run(&pool).await?;
         let writer = WriterOptions {
             path,
             read_only: mode_is_read_only(&url),
@@ -231,16 +305,23 @@ impl SqliteStore {
             .map_err(|e| StoreError::Corrupt(format!("the writer could not start: {e}")))??;
         let not_started =
             |e: std::io::Error| StoreError::Corrupt(format!("the writer could not start: {e}"));
+        let metrics = crate::metrics::StoreMetrics::default();
         let flusher = wal_sync
-            .map(Flusher::start)
+            .map(|sync| Flusher::start(sync, metrics.sync_seconds.clone()))
             .transpose()
             .map_err(not_started)?;
         let (appends, queue) = mpsc::channel();
+        let group_moves = metrics.commit_group_moves.clone();
         std::thread::Builder::new()
             .name("sqlite-writer".into())
-            .spawn(move || write_appends(conn, queue, flusher))
+            .spawn(move || write_appends(conn, queue, flusher, group_moves))
             .map_err(not_started)?;
-        Ok(SqliteStore { pool, appends })
+        Ok(SqliteStore {
+            pool,
+            appends,
+            lock: Arc::new(std::sync::Mutex::new(Some(lock))),
+            metrics,
+        })
     }
 
     pub(super) async fn create_game(&self, g: &GameRecord) -> Result<(), StoreError> {
@@ -290,19 +371,62 @@ impl SqliteStore {
         self.append(game_id, rows).await
     }
 
+    /// Rewrites `instance`'s `health` row through the move writer: committed and synced like
+    /// a move, so it succeeds only when moves could be stored.
+    pub(super) async fn probe(&self, instance: &str, at_ms: i64) -> Result<(), StoreError> {
+        self.send(Append {
+            game_id: instance.to_string(),
+            rows: Vec::new(),
+            probe_at: Some(at_ms),
+            done: oneshot::channel().0,
+        })
+        .await
+    }
+
     async fn append(&self, game_id: &str, rows: Vec<MoveRow>) -> Result<(), StoreError> {
-        let (done, committed) = oneshot::channel();
-        let job = WriterJob::Append(Append {
+        self.send(Append {
             game_id: game_id.to_string(),
             rows,
-            done,
-        });
+            probe_at: None,
+            done: oneshot::channel().0,
+        })
+        .await
+    }
+
+    /// Queues `append` (its `done` replaced) for the writer and waits for its answer.
+    async fn send(&self, mut append: Append) -> Result<(), StoreError> {
+        let (done, committed) = oneshot::channel();
+        append.done = done;
+        let job = WriterJob::Append(append);
         if self.appends.send(job).is_err() {
             return Err(StoreError::Unsupported("the store is closed"));
         }
         committed
             .await
             .unwrap_or(Err(StoreError::Unsupported("the store's writer stopped")))
+    }
+
+    /// The number of move requests stored for game `id` and its token's hash.
+    pub(super) async fn game_version(
+        &self,
+        id: &str,
+    ) -> Result<Option<(u64, [u8; 32])>, StoreError> {
+        let Some(row) = sqlx::query(
+            "SELECT (SELECT COUNT(*) FROM moves WHERE game_id = games.id) AS stored, token_hash
+             FROM games WHERE id = ?",
+        )
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?
+        else {
+            return Ok(None);
+        };
+        let stored: i64 = row.try_get("stored")?;
+        let hash: Vec<u8> = row.try_get("token_hash")?;
+        let hash: [u8; 32] = hash
+            .try_into()
+            .map_err(|_| StoreError::Corrupt(format!("game {id}: a token hash of another size")))?;
+        Ok(Some((stored as u64, hash)))
     }
 
     pub(super) async fn load_game(
@@ -338,6 +462,8 @@ impl SqliteStore {
             let _ = writer_closed.await;
         }
         self.pool.close().await;
+        // The file is free for the next server.
+        self.lock.lock().unwrap_or_else(|e| e.into_inner()).take();
     }
 }
 
@@ -429,6 +555,7 @@ struct Statements<'c> {
     rollback: rusqlite::Statement<'c>,
     insert: rusqlite::Statement<'c>,
     end_game: rusqlite::Statement<'c>,
+    probe: rusqlite::Statement<'c>,
     savepoint: rusqlite::Statement<'c>,
     release: rusqlite::Statement<'c>,
     rollback_to: rusqlite::Statement<'c>,
@@ -446,6 +573,10 @@ impl<'c> Statements<'c> {
                 "INSERT INTO moves (game_id, seq, moves, applied) VALUES (?1, ?2, ?3, ?4)",
             )?,
             end_game: conn.prepare("UPDATE games SET status = ?1, result = ?2 WHERE id = ?3")?,
+            probe: conn.prepare(
+                "INSERT INTO health (instance, checked_at) VALUES (?1, ?2)
+                 ON CONFLICT (instance) DO UPDATE SET checked_at = excluded.checked_at",
+            )?,
             savepoint: conn.prepare("SAVEPOINT ending")?,
             release: conn.prepare("RELEASE ending")?,
             rollback_to: conn.prepare("ROLLBACK TO ending")?,
@@ -461,6 +592,7 @@ fn write_appends(
     conn: rusqlite::Connection,
     queue: mpsc::Receiver<WriterJob>,
     mut flusher: Option<Flusher>,
+    group_moves: prometheus_client::metrics::histogram::Histogram,
 ) {
     let mut statements = match Statements::prepare(&conn) {
         Ok(s) => Some(s),
@@ -493,6 +625,10 @@ fn write_appends(
                 (None, None) => fail_all(group.drain(..), "the writer has no prepared statements"),
                 (None, Some(s)) => {
                     let committed = commit_group(&conn, s, &mut group);
+                    let moves: usize = committed.iter().map(|a| a.rows.len()).sum();
+                    if moves > 0 {
+                        group_moves.observe(moves as f64);
+                    }
                     match &flusher {
                         Some(f) => {
                             if let Err(mpsc::SendError(lost)) = f.committed.send(committed) {
@@ -566,14 +702,21 @@ fn flush_commits(
     mut sync: SyncWal,
     committed: mpsc::Receiver<Vec<Append>>,
     failure: &OnceLock<String>,
+    sync_seconds: prometheus_client::metrics::histogram::Histogram,
 ) {
     while let Ok(mut appends) = committed.recv() {
         while let Ok(more) = committed.try_recv() {
             appends.extend(more);
         }
-        if failure.get().is_none()
-            && let Err(e) = sync()
-        {
+        let started = std::time::Instant::now();
+        let synced = if failure.get().is_none() {
+            let synced = sync();
+            sync_seconds.observe(started.elapsed().as_secs_f64());
+            synced
+        } else {
+            Ok(())
+        };
+        if let Err(e) = synced {
             tracing::error!(error = %e, "fsync of the SQLite WAL failed: the store takes no more moves");
             let _ = failure.set(format!(
                 "the disk did not confirm the commit (fsync of the WAL: {e}); the store takes \
@@ -606,6 +749,10 @@ fn write_one(s: &mut Statements<'_>, a: &Append) -> rusqlite::Result<()> {
             row.applied
         ])
     };
+    if let Some(at) = a.probe_at {
+        s.probe.execute(rusqlite::params![a.game_id, at])?;
+        return Ok(());
+    }
     if let [row] = &a.rows[..]
         && row.ending.is_none()
     {

@@ -393,6 +393,7 @@ impl Tournaments {
                 {
                     Ok(Some(game)) => {
                         started = true;
+                        self.live.metrics().tournament_games_claimed.inc();
                         let this = self.clone();
                         let spec = spec.clone();
                         let id = id.to_string();
@@ -909,6 +910,7 @@ impl Tournaments {
         else {
             return Ok(None);
         };
+        self.live.metrics().tournament_games_claimed.inc();
         let (game_id, token) = match self.game_for(id, &spec, &tg).await? {
             Ok(g) => g,
             Err(GameFor::Forfeit(reason)) => return Err(TournamentError::Invalid(reason)),

@@ -21,6 +21,7 @@ mod fuzz;
 mod limits;
 mod line_http;
 mod openapi;
+mod ops;
 mod picture;
 mod purity;
 mod python_client;
