@@ -3,8 +3,9 @@
 # game is played by one of them). Start with `docker compose up --build`; the instances
 # answer on http://localhost:8081 and http://localhost:8082.
 #
-# A game being played is cached by the instance serving it: send each game's requests to one
-# instance (by game id) when you put a proxy in front.
+# Any load balancer may go in front: every instance answers every request of every game as
+# one server would. Each instance is healthy while its /readyz answers 200 (the store takes a
+# write); Prometheus scrapes /metrics on each.
 
 x-lowerbound: &lowerbound
   build: .
@@ -14,6 +15,12 @@ x-lowerbound: &lowerbound
   depends_on:
     postgres:
       condition: service_healthy
+  healthcheck:
+    test: ["CMD", "lowerbound", "probe", "http://127.0.0.1:8080/readyz"]
+    interval: 5s
+    timeout: 5s
+    retries: 3
+    start_period: 10s
   restart: unless-stopped
 
 services:

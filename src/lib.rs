@@ -139,9 +139,8 @@ pub enum RunError {
 
 /// The OpenAPI document as pretty JSON, as `api/openapi.json` holds it.
 pub fn openapi_json() -> String {
-    let mut text = http::openapi()
-        .to_pretty_json()
-        .expect("the OpenAPI document serialises");
+    let mut text =
+        serde_json::to_string_pretty(&http::openapi()).expect("the OpenAPI document serialises");
     text.push('\n');
     text
 }

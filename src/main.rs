@@ -92,6 +92,17 @@ enum Command {
         #[command(subcommand)]
         command: lowerbound::client::tournament::TournamentCommand,
     },
+    /// Ask a server whether it is ready (`GET URL`, by default its `/readyz`): exits 0 on a
+    /// 2xx answer, else prints why and exits 1. For container health checks, which have no
+    /// HTTP client of their own.
+    Probe {
+        /// The URL to ask.
+        #[arg(default_value = "http://127.0.0.1:8080/readyz")]
+        url: String,
+        /// Seconds to wait for the answer.
+        #[arg(long, default_value_t = 5.0)]
+        timeout: f64,
+    },
     /// Write the OpenAPI document of the API (to standard output, or to FILE).
     Openapi {
         /// Where to write it.
@@ -151,6 +162,7 @@ async fn run_async(command: Command) -> ExitCode {
             };
             serve(listen, config).await
         }
+        Command::Probe { url, timeout } => probe(&url, timeout).await,
         Command::Play(args) => match lowerbound::client::play(&args).await {
             Ok(code) => code,
             Err(e) => {
@@ -259,6 +271,32 @@ async fn render(
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("lowerbound render: cannot write {}: {e}", out.display());
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `lowerbound probe`: 0 for a 2xx answer of `url` within `timeout` seconds, else 1 with the
+/// reason (the problem's detail, or why there was no answer).
+async fn probe(url: &str, timeout: f64) -> ExitCode {
+    let timeout = std::time::Duration::from_secs_f64(timeout.clamp(0.1, 600.0));
+    let answer =
+        tokio::time::timeout(timeout, lowerbound_client::http_client().get(url).send()).await;
+    match answer {
+        Ok(Ok(res)) if res.status().is_success() => ExitCode::SUCCESS,
+        Ok(Ok(res)) => {
+            let status = res.status();
+            let body: serde_json::Value = res.json().await.unwrap_or_default();
+            let detail = body["detail"].as_str().unwrap_or("");
+            eprintln!("lowerbound probe: {url} answered {status}: {detail}");
+            ExitCode::FAILURE
+        }
+        Ok(Err(e)) => {
+            eprintln!("lowerbound probe: {url}: {e}");
+            ExitCode::FAILURE
+        }
+        Err(_) => {
+            eprintln!("lowerbound probe: {url} did not answer within {timeout:?}");
             ExitCode::FAILURE
         }
     }

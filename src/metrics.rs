@@ -104,6 +104,8 @@ pub struct Metrics {
     pub tournament_games_claimed: Counter,
     /// Problems answered (HTTP responses and WebSocket error frames), by code.
     pub problems: Family<ProblemLabels, Counter>,
+    /// Cached games found behind the store (another instance had moved them) and reloaded.
+    pub stale_reloads: Counter,
 }
 
 impl Metrics {
@@ -179,7 +181,14 @@ impl Metrics {
             "Problems answered (HTTP and WebSocket), by code",
             problems.clone(),
         );
+        let stale_reloads = Counter::default();
+        registry.register(
+            "stale_game_reloads",
+            "Cached games found behind the shared store (another instance moved them) and reloaded",
+            stale_reloads.clone(),
+        );
         Metrics {
+            stale_reloads,
             registry,
             http_requests,
             http_duration,

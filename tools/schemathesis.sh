@@ -111,6 +111,13 @@ step "schemathesis run"
 # Second: a move request the schema admits may still be refused for the game's state, as the
 # protocol says: 409 seq_mismatch, 410 game_finished, 422 illegal_move. Those count as the
 # server accepting valid data; anything else (a 400 above all) is still reported.
+#
+# Third: creating a game or a tournament is refused with 400 for rules across fields that JSON
+# Schema cannot state, which the document names: an inline map's rows of one length with one
+# `S`, a start on a free cell of the named map, an entrant's `name@version` once, a house
+# strategy fit for every cell's family, at most 10000 games. Every rule a schema can state is
+# in the document (each adversary's parameters, the rays' τ table rows, the line's models,
+# every range and length), so a 400 there is still checked for its problem and content type.
 cat >"$work/schemathesis.toml" <<'TOML'
 [checks]
 enabled = true
@@ -122,6 +129,10 @@ phases.stateful.checks.ignored_auth.enabled = false
 [[operations]]
 include-operation-id = "post_moves"
 checks.positive_data_acceptance.expected-statuses = ["2xx", 401, 404, 409, 410, 422, 429]
+
+[[operations]]
+include-operation-id = ["create_game", "create_tournament"]
+checks.positive_data_acceptance.expected-statuses = ["2xx", 400, 404, 429]
 TOML
 started=$SECONDS
 status=0

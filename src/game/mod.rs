@@ -11,6 +11,7 @@ pub mod line;
 pub mod offline;
 pub mod ratio;
 pub mod search;
+pub mod whole;
 
 use serde::{Deserialize, Serialize};
 

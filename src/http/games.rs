@@ -1,12 +1,12 @@
 //! `/v1/games`: create, move, snapshot, result, replay, and the WebSocket.
 
 use super::AppState;
-use super::json::AppJson;
+use super::json::{AppJson, AppPath};
 use super::problem::ApiError;
 use crate::game::adversary::SetupError;
 use crate::game::engine::GameStatus;
 use crate::live::{CreateError, EncodedReply, MoveError};
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
@@ -39,10 +39,12 @@ pub struct CreateGame {
     #[schema(value_type = Object)]
     pub params: Value,
     /// The seed of any randomness the adversary uses (chosen by the server if absent).
+    #[serde(default, deserialize_with = "crate::game::whole::opt_u64")]
     pub seed: Option<u64>,
     /// A name for leaderboards and logs.
     pub player: Option<String>,
     /// The step limit (default: generous, per adversary).
+    #[serde(default, deserialize_with = "crate::game::whole::opt_u64")]
     pub max_steps: Option<u64>,
 }
 
@@ -51,6 +53,7 @@ pub struct CreateGame {
 #[serde(deny_unknown_fields)]
 pub struct MoveRequest {
     /// The number of move requests this game has accepted so far (0 for the first).
+    #[serde(deserialize_with = "crate::game::whole::u64")]
     pub seq: u64,
     /// Grid: a string over `N E S W` (at most 4096 letters). Line and rays: a list of commands.
     #[schema(value_type = Object)]
@@ -76,10 +79,10 @@ async fn create_game(
     if req
         .player
         .as_ref()
-        .is_some_and(|p| p.len() > MAX_PLAYER_LEN)
+        .is_some_and(|p| p.chars().count() > MAX_PLAYER_LEN)
     {
         return Err(ApiError::Validation(format!(
-            "`player` must be at most {MAX_PLAYER_LEN} bytes"
+            "`player` must be at most {MAX_PLAYER_LEN} characters"
         )));
     }
     // U+0000 fits no PostgreSQL text column: refuse it here, on every backend alike, rather
@@ -164,7 +167,7 @@ impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Bearer {
     ))]
 async fn post_moves(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
     Bearer(token): Bearer,
     AppJson(req): AppJson<MoveRequest>,
 ) -> Result<Response, ApiError> {
@@ -235,7 +238,7 @@ async fn live_game(
     ))]
 async fn get_game(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
 ) -> Result<Response, ApiError> {
     let handle = live_game(&state, &id).await?;
     let live = handle.lock().await;
@@ -259,7 +262,7 @@ async fn get_game(
     ))]
 async fn get_result(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
 ) -> Result<Response, ApiError> {
     match state.live.result(&id).await.map_err(store_error)? {
         None => Err(ApiError::GameNotFound(id)),
@@ -277,7 +280,7 @@ async fn get_result(
     ))]
 async fn get_replay(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
 ) -> Result<Response, ApiError> {
     let (record, moves) = state
         .live
@@ -324,7 +327,7 @@ const MAX_TITLE_PARAMS: usize = 48;
     ))]
 async fn get_picture(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
 ) -> Result<Response, ApiError> {
     let handle = live_game(&state, &id).await?;
     let live = handle.lock().await;
@@ -365,7 +368,7 @@ pub struct PngQuery {
     ))]
 async fn get_picture_png(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
     axum::extract::RawQuery(query): axum::extract::RawQuery,
 ) -> Result<Response, ApiError> {
     let scale = png_scale(query.as_deref())?;

@@ -67,3 +67,53 @@ where
         })
     }
 }
+
+/// A path segment: axum's `Path`, its refusals (a segment that is not UTF-8, say) answered
+/// as a `validation_failed` problem instead of plain text.
+pub struct AppPath<T>(pub T);
+
+impl<S, T> axum::extract::FromRequestParts<S> for AppPath<T>
+where
+    T: DeserializeOwned + Send,
+    S: Send + Sync,
+{
+    type Rejection = ApiError;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        state: &S,
+    ) -> Result<Self, Self::Rejection> {
+        axum::extract::Path::<T>::from_request_parts(parts, state)
+            .await
+            .map(|p| AppPath(p.0))
+            .map_err(|rejection| {
+                ApiError::Validation(format!("the path is not usable: {}", rejection.body_text()))
+            })
+    }
+}
+
+/// A query string: axum's `Query`, its refusals answered as a `validation_failed` problem.
+pub struct AppQuery<T>(pub T);
+
+impl<S, T> axum::extract::FromRequestParts<S> for AppQuery<T>
+where
+    T: DeserializeOwned + Send,
+    S: Send + Sync,
+{
+    type Rejection = ApiError;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        state: &S,
+    ) -> Result<Self, Self::Rejection> {
+        axum::extract::Query::<T>::from_request_parts(parts, state)
+            .await
+            .map(|q| AppQuery(q.0))
+            .map_err(|rejection| {
+                ApiError::Validation(format!(
+                    "the query string is not usable: {}",
+                    rejection.body_text()
+                ))
+            })
+    }
+}

@@ -1,6 +1,7 @@
 //! The HTTP API v1: one router per resource, problem+json errors everywhere.
 
 mod adversaries;
+mod document;
 mod games;
 pub mod json;
 pub mod limits;
@@ -86,9 +87,12 @@ fn api() -> OpenApiRouter<AppState> {
         .merge(pictures::router())
 }
 
-/// The OpenAPI document of the API, as generated from the handlers.
-pub fn openapi() -> utoipa::openapi::OpenApi {
-    api().split_for_parts().1
+/// The OpenAPI document of the API: generated from the handlers, completed with what the
+/// layers around them answer and the limits the server enforces (`document`).
+pub fn openapi() -> serde_json::Value {
+    let generated =
+        serde_json::to_value(api().split_for_parts().1).expect("the generated document serialises");
+    document::exact(generated)
 }
 
 /// The whole application: every route, the body limit and deadline, the per-address request
@@ -98,8 +102,9 @@ pub fn router(state: AppState) -> Router {
     let body_timeout = state.limits.body_read_timeout;
     let metrics = state.live.metrics().clone();
     let ops = ops::router(state.clone(), state.metrics_on_main);
-    let (router, spec) = api().split_for_parts();
-    let spec_json = spec.to_pretty_json().unwrap_or_default();
+    let (router, _) = api().split_for_parts();
+    let spec = openapi();
+    let spec_json = serde_json::to_string_pretty(&spec).unwrap_or_default();
     router
         .route(
             "/v1/openapi.json",

@@ -2,10 +2,11 @@
 //! cells' size, drawn by [`crate::render::tournament_plot_svg`].
 
 use super::AppState;
+use super::json::AppPath;
 use super::problem::ApiError;
 use crate::game::ratio::Ratio;
 use crate::render::{PlotCell, PlotEntrant, tournament_plot_svg};
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::response::Response;
 use serde_json::Value;
 use utoipa_axum::router::OpenApiRouter;
@@ -37,7 +38,7 @@ fn result_bound(result: &Value) -> Option<String> {
     ))]
 async fn get_plot(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
 ) -> Result<Response, ApiError> {
     let summary = state.tournaments.summary(&id).await?;
     let board = state.tournaments.leaderboard(&id).await?;

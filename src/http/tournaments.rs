@@ -3,11 +3,11 @@
 
 use super::AppState;
 use super::games::bearer;
-use super::json::AppJson;
+use super::json::{AppJson, AppPath, AppQuery};
 use super::problem::ApiError;
 use crate::tournament::{TournamentError, TournamentSpec};
 use axum::Json;
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
@@ -55,9 +55,15 @@ async fn create_tournament(
 ) -> Result<Response, ApiError> {
     let created = state.tournaments.create(spec).await?;
     let location = format!("/v1/tournaments/{}", created.id);
+    let pull: Vec<Value> = created
+        .pull_entrants
+        .iter()
+        .map(|(entrant, token)| json!({"entrant": entrant, "token": token}))
+        .collect();
     let body = json!({"id": created.id, "token": created.token, "status": "running",
                       "games_total": created.games_total,
-                      "entrant_tokens": created.entrant_tokens});
+                      "entrant_tokens": created.entrant_tokens,
+                      "entrants": pull});
     let mut response = (StatusCode::CREATED, axum::Json(body)).into_response();
     if let Ok(v) = HeaderValue::from_str(&location) {
         response.headers_mut().insert(header::LOCATION, v);
@@ -82,7 +88,7 @@ async fn list_tournaments(State(state): State<AppState>) -> Result<Json<Value>, 
     ))]
 async fn get_tournament(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
 ) -> Result<Json<Value>, ApiError> {
     let body = state.tournaments.summary(&id).await?;
     Ok(Json(body))
@@ -99,7 +105,7 @@ async fn get_tournament(
     ))]
 async fn next_game(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
     headers: HeaderMap,
 ) -> Result<Json<Value>, ApiError> {
     let game = state.tournaments.next_game(&id, bearer(&headers)).await?;
@@ -116,7 +122,7 @@ async fn next_game(
     ))]
 async fn list_games(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
 ) -> Result<Json<Value>, ApiError> {
     let games = state.tournaments.games(&id).await?;
     Ok(Json(json!({ "games": games })))
@@ -135,7 +141,7 @@ async fn list_games(
     ))]
 async fn cancel_tournament(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    AppPath(id): AppPath<String>,
     headers: HeaderMap,
 ) -> Result<Json<Value>, ApiError> {
     let body = state.tournaments.cancel(&id, bearer(&headers)).await?;
@@ -159,8 +165,8 @@ struct LeaderboardQuery {
     ))]
 async fn get_leaderboard(
     State(state): State<AppState>,
-    Path(id): Path<String>,
-    Query(q): Query<LeaderboardQuery>,
+    AppPath(id): AppPath<String>,
+    AppQuery(q): AppQuery<LeaderboardQuery>,
 ) -> Result<Response, ApiError> {
     let board = state.tournaments.leaderboard(&id).await?;
     match q.format.as_deref() {

@@ -2,11 +2,12 @@
 
 use super::AppState;
 use super::games::move_error;
+use super::json::{AppPath, AppQuery};
 use super::problem::ApiError;
 use crate::live::EncodedReply;
 use crate::metrics::Metrics;
+use axum::extract::State;
 use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{Path, Query, State};
 use axum::response::Response;
 use futures_util::{FutureExt, SinkExt};
 use serde::Deserialize;
@@ -43,8 +44,8 @@ enum ClientFrame {
     ))]
 pub(super) async fn game_socket(
     State(state): State<AppState>,
-    Path(id): Path<String>,
-    Query(query): Query<SocketQuery>,
+    AppPath(id): AppPath<String>,
+    AppQuery(query): AppQuery<SocketQuery>,
     upgrade: Result<WebSocketUpgrade, axum::extract::ws::rejection::WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     // Check the game and the token before upgrading, so a bad request gets an HTTP problem.

@@ -462,6 +462,7 @@ impl LiveGames {
             }
         }
         self.evict(id, &handle);
+        self.metrics.stale_reloads.inc();
         Box::pin(self.load(id)).await
     }
 
@@ -634,6 +635,7 @@ impl LiveGames {
             {
                 drop(live);
                 self.evict(id, &handle);
+                self.metrics.stale_reloads.inc();
                 return Attempt::Stale(StoreError::Conflict {
                     game: id.to_string(),
                     seq: loaded_at,
@@ -667,6 +669,7 @@ impl LiveGames {
                 // the game as stored.
                 drop(live);
                 self.evict(id, &handle);
+                self.metrics.stale_reloads.inc();
                 Attempt::Stale(e)
             }
             Err((durable, e)) => {

@@ -105,6 +105,9 @@ pub enum StoreError {
     /// (the requests of one WebSocket batch share their store write).
     #[error("storage failed: {0}")]
     Shared(String),
+    /// A move request of a game the store does not have.
+    #[error("there is no game {0:?} to store a move request of")]
+    UnknownGame(String),
     /// Another instance stored a move request of this game first (its cache was behind):
     /// nothing was written; the game is to be reloaded and the request judged again.
     #[error("another instance stored request {seq} of game {game} first")]

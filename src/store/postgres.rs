@@ -63,8 +63,9 @@ struct PgAppend {
 
 /// The group commit: every game's version is compared and set, its move requests inserted and
 /// its end recorded, in one statement (so one round trip and one commit for the whole group).
-/// A game whose stored `next_seq` is not the one its appender saw is left untouched and not
-/// returned: another instance stored a request of it first.
+/// Each game comes back with whether it was stored and whether it exists: a game whose stored
+/// `next_seq` is not the one its appender saw is left untouched (another instance stored a
+/// request of it first).
 const GROUP_COMMIT: &str = "
 WITH batch AS (
     SELECT * FROM UNNEST($1::text[], $2::bigint[], $3::bigint[], $4::text[], $5::text[])
@@ -84,7 +85,10 @@ WITH batch AS (
         AS m(game_id, seq, moves, applied)
      WHERE m.game_id IN (SELECT id FROM versioned)
 )
-SELECT id FROM versioned";
+SELECT b.game_id AS id,
+       b.game_id IN (SELECT id FROM versioned) AS stored,
+       EXISTS (SELECT 1 FROM games g WHERE g.id = b.game_id) AS known
+  FROM batch b";
 
 impl PostgresStore {
     /// Connects to `url` (`postgres://USER:PASSWORD@HOST:PORT/DATABASE`, with the usual query
@@ -278,16 +282,18 @@ async fn group_commits(
                 .sync_seconds
                 .observe(started.elapsed().as_secs_f64());
             match outcome {
-                Ok(stored) => {
+                Ok(outcomes) => {
                     metrics.commit_group_moves.observe(moves as f64);
                     for a in group {
-                        let answer = if stored.contains(&a.game_id) {
-                            Ok(())
-                        } else {
-                            Err(StoreError::Conflict {
+                        let answer = match outcomes.get(&a.game_id) {
+                            Some(&(true, _)) => Ok(()),
+                            Some(&(false, false)) | None => {
+                                Err(StoreError::UnknownGame(a.game_id.clone()))
+                            }
+                            Some(&(false, true)) => Err(StoreError::Conflict {
                                 game: a.game_id.clone(),
                                 seq: a.first_seq,
-                            })
+                            }),
                         };
                         let _ = a.done.send(answer);
                     }
@@ -304,11 +310,12 @@ async fn group_commits(
     }
 }
 
-/// Runs [`GROUP_COMMIT`] for `group`; returns the ids of the games it stored.
+/// Runs [`GROUP_COMMIT`] for `group`; returns, by game, whether it was stored and whether it
+/// exists.
 async fn commit_group(
     pool: &PgPool,
     group: &[PgAppend],
-) -> Result<std::collections::HashSet<String>, StoreError> {
+) -> Result<std::collections::HashMap<String, (bool, bool)>, StoreError> {
     let n = group.len();
     let (mut ids, mut firsts, mut nexts, mut statuses, mut results) = (
         Vec::with_capacity(n),
@@ -346,6 +353,11 @@ async fn commit_group(
         .fetch_all(pool)
         .await?;
     rows.iter()
-        .map(|r| r.try_get::<String, _>("id").map_err(StoreError::from))
+        .map(|r| {
+            Ok((
+                r.try_get("id")?,
+                (r.try_get("stored")?, r.try_get("known")?),
+            ))
+        })
         .collect()
 }

@@ -76,6 +76,8 @@ pub struct CreatedTournament {
     pub games_total: u64,
     /// `name@version` -> secret, for pull entrants (shown once).
     pub entrant_tokens: HashMap<String, String>,
+    /// The same, as `(name@version, secret)` in the order of the spec's entrants.
+    pub pull_entrants: Vec<(String, String)>,
 }
 
 /// The tournaments of a server.
@@ -232,6 +234,7 @@ impl Tournaments {
         let id = uuid::Uuid::new_v4().simple().to_string();
         let token = new_token();
         let mut entrant_tokens = HashMap::new();
+        let mut pull_entrants = Vec::new();
         let entrants: Vec<EntrantRecord> = spec
             .entrants
             .iter()
@@ -239,6 +242,7 @@ impl Tournaments {
                 let token_hash = (e.kind == EntrantKind::Pull).then(|| {
                     let t = new_token();
                     let h = hash(&t);
+                    pull_entrants.push((e.key(), t.clone()));
                     entrant_tokens.insert(e.key(), t);
                     h
                 });
@@ -283,6 +287,7 @@ impl Tournaments {
             token,
             games_total: games.len() as u64,
             entrant_tokens,
+            pull_entrants,
         })
     }
 

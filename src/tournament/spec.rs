@@ -13,6 +13,8 @@ pub const MAX_GAMES: usize = 10_000;
 pub const DEFAULT_CONCURRENCY: u32 = 2;
 /// The default time a handed-out game may go unmoved before it returns to the pool.
 pub const DEFAULT_CLAIM_TIMEOUT_SECS: u64 = 60;
+/// The longest claim timeout allowed: a week.
+pub const MAX_CLAIM_TIMEOUT_SECS: u64 = 7 * 24 * 3600;
 /// The default time a webhook has to answer one request, in milliseconds.
 pub const DEFAULT_WEBHOOK_TIMEOUT_MS: u64 = 5_000;
 /// The longest `webhook_timeout_ms` allowed (a claim must be renewed well within its lease).
@@ -31,28 +33,54 @@ pub struct TournamentSpec {
     /// The adversaries with fixed parameters every entrant plays.
     pub cells: Vec<Cell>,
     /// The seeds each cell is played with (default `[0]`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::game::whole::opt_vec_u64"
+    )]
     pub seeds: Option<Vec<u64>>,
     /// The step limit of every game (default: the adversary's).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::game::whole::opt_u64"
+    )]
     pub max_steps: Option<u64>,
     /// How many games the server plays at once, 1 to 16 (default 2).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::game::whole::opt_u32"
+    )]
     pub concurrency: Option<u32>,
-    /// Seconds a handed-out game may go unmoved before it returns to the pool (default 60).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Seconds a handed-out game may go unmoved before it returns to the pool, 1 to 604800
+    /// (a week; default 60).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::game::whole::opt_u64"
+    )]
     pub claim_timeout: Option<u64>,
     /// Milliseconds a webhook entrant has to answer one request, 1 to 10000 (default 5000).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::game::whole::opt_u64"
+    )]
     pub webhook_timeout_ms: Option<u64>,
     /// Attempts at one webhook request (the first and its retries) before the game is
     /// forfeit, 1 to 10 (default 3).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::game::whole::opt_u32"
+    )]
     pub webhook_attempts: Option<u32>,
 }
 
 /// An entrant.
 #[derive(Clone, Debug, Deserialize, Serialize, ToSchema)]
+#[serde(try_from = "EntrantFields")]
 pub struct Entrant {
     /// The entrant's name.
     pub name: String,
@@ -61,6 +89,45 @@ pub struct Entrant {
     /// How it plays.
     #[serde(flatten)]
     pub kind: EntrantKind,
+}
+
+/// An entrant as sent: every field any kind has, and no other (serde's `flatten`, which the
+/// tagged kind needs, cannot refuse unknown fields by itself).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EntrantFields {
+    name: String,
+    version: String,
+    kind: String,
+    strategy: Option<String>,
+    url: Option<String>,
+}
+
+impl TryFrom<EntrantFields> for Entrant {
+    type Error = String;
+
+    fn try_from(f: EntrantFields) -> Result<Entrant, String> {
+        let kind = match (f.kind.as_str(), f.strategy, f.url) {
+            ("house", Some(strategy), None) => EntrantKind::House { strategy },
+            ("pull", None, None) => EntrantKind::Pull,
+            ("webhook", None, Some(url)) => EntrantKind::Webhook { url },
+            ("house", _, _) => return Err("a house entrant has a `strategy` and no `url`".into()),
+            ("pull", _, _) => return Err("a pull entrant has neither `strategy` nor `url`".into()),
+            ("webhook", _, _) => {
+                return Err("a webhook entrant has a `url` and no `strategy`".into());
+            }
+            (other, _, _) => {
+                return Err(format!(
+                    "`kind` must be house, pull or webhook, not {other:?}"
+                ));
+            }
+        };
+        Ok(Entrant {
+            name: f.name,
+            version: f.version,
+            kind,
+        })
+    }
 }
 
 impl Entrant {
@@ -126,8 +193,8 @@ pub struct Slot {
 impl TournamentSpec {
     /// Checks the spec and fills its defaults (seeds, concurrency, every cell's params).
     pub fn validate(mut self) -> Result<TournamentSpec, String> {
-        if self.name.trim().is_empty() || self.name.len() > 100 {
-            return Err("`name` must be 1 to 100 bytes".into());
+        if self.name.trim().is_empty() || self.name.chars().count() > 100 {
+            return Err("`name` must be 1 to 100 characters, not all spaces".into());
         }
         if self.entrants.is_empty() {
             return Err("`entrants` must name at least one entrant".into());
@@ -160,8 +227,12 @@ impl TournamentSpec {
         {
             return Err(format!("`webhook_attempts` must be 1 to 10, not {a}"));
         }
-        if self.claim_timeout == Some(0) {
-            return Err("`claim_timeout` must be at least 1 second".into());
+        if let Some(t) = self.claim_timeout
+            && !(1..=MAX_CLAIM_TIMEOUT_SECS).contains(&t)
+        {
+            return Err(format!(
+                "`claim_timeout` must be 1 to {MAX_CLAIM_TIMEOUT_SECS} seconds (a week), not {t}"
+            ));
         }
         let total = self.entrants.len() * self.cells.len() * self.seeds().len();
         if total > MAX_GAMES {

@@ -44,11 +44,7 @@ fn parse_metrics(text: &str) -> Samples {
 }
 
 /// The value of metric `name` with exactly `labels` (0 if absent).
-fn value(
-    samples: &Samples,
-    name: &str,
-    labels: &[(&str, &str)],
-) -> f64 {
+fn value(samples: &Samples, name: &str, labels: &[(&str, &str)]) -> f64 {
     let mut key: Vec<(String, String)> = labels
         .iter()
         .map(|(k, v)| (k.to_string(), v.to_string()))

@@ -223,11 +223,16 @@ async fn a_duplicate_seq_is_refused_and_changes_nothing(url: String) {
     let before = load(&store, "g").await;
 
     // The same seq again, carrying an ending: the insert fails, so the ending must not land.
+    // SQLite's key refuses it; PostgreSQL's version check does (the game is at seq 1).
     let e = store
         .append_move("g", &mv(0, "EWW"), Some(&finished(3)))
         .await
         .expect_err("a second request 0 is refused");
-    assert!(is_unique_violation(&e), "{e:?}");
+    assert!(
+        is_unique_violation(&e)
+            || matches!(&e, StoreError::Conflict { game, seq: 0 } if game == "g"),
+        "{e:?}"
+    );
     assert_eq!(load(&store, "g").await, before);
 
     // A duplicate game id is refused too, and the first game stays as it was.
@@ -254,7 +259,8 @@ async fn a_move_for_an_unknown_game_is_refused(url: String) {
         .await
         .expect_err("no game, no move");
     assert!(
-        matches!(&e, StoreError::Database(sqlx::Error::Database(d)) if d.is_foreign_key_violation()),
+        matches!(&e, StoreError::Database(sqlx::Error::Database(d)) if d.is_foreign_key_violation())
+            || matches!(&e, StoreError::UnknownGame(g) if g == "nobody"),
         "{e:?}"
     );
     assert!(store.load_game("nobody").await.unwrap().is_none());

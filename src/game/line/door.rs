@@ -114,8 +114,7 @@ impl LineParams {
             };
         }
         if let Some(n) = obj.get("max_commands") {
-            p.max_commands = n
-                .as_u64()
+            p.max_commands = crate::game::whole::whole_number(n)
                 .filter(|n| (1..=MAX_MAX_COMMANDS).contains(n))
                 .ok_or_else(|| {
                     ParamError::new("max_commands must be an integer in [1, 1000000]")

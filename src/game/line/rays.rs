@@ -125,8 +125,7 @@ impl RaysParams {
         )
         .map_err(ParamError)?;
         if let Some(m) = obj.get("rays") {
-            p.rays = m
-                .as_u64()
+            p.rays = crate::game::whole::whole_number(m)
                 .filter(|m| (2..=1000).contains(m))
                 .ok_or_else(|| ParamError::new("rays must be an integer >= 2"))?
                 as u32;
@@ -209,8 +208,7 @@ impl RayCommand {
         if obj.len() != 2 || !obj.contains_key("ray") || !obj.contains_key("depth") {
             return Err(ACCEPTED.into());
         }
-        let ray = obj["ray"]
-            .as_u64()
+        let ray = crate::game::whole::whole_number(&obj["ray"])
             .ok_or_else(|| format!("ray must be a non-negative integer; {ACCEPTED}"))?
             as usize;
         let depth = parse_number(&obj["depth"])

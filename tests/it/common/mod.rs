@@ -216,13 +216,33 @@ pub async fn start_server_binary(
     db: &std::path::Path,
     env: &[(&str, &str)],
 ) -> (tokio::process::Child, String) {
-    use tokio::io::AsyncBufReadExt;
+    start_server_process(&format!("sqlite://{}?mode=rwc", db.display()), env, &[])
+        .await
+        .unwrap_or_else(|e| panic!("the server binary does not start: {e}"))
+}
+
+/// The real server binary on `database_url` on a fresh loopback port, with `env` added to its
+/// environment and `args` after `serve`'s own; killed when the handle is dropped. Returns it
+/// and its `http://` URL once it accepts connections, or what it wrote to standard error if
+/// it ended before.
+pub async fn start_server_process(
+    database_url: &str,
+    env: &[(&str, &str)],
+    args: &[&str],
+) -> Result<(tokio::process::Child, String), String> {
+    use tokio::io::{AsyncBufReadExt, AsyncReadExt};
     let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_lowerbound"))
-        .args(["serve", "--listen", "127.0.0.1:0", "--database-url"])
-        .arg(format!("sqlite://{}?mode=rwc", db.display()))
+        .args([
+            "serve",
+            "--listen",
+            "127.0.0.1:0",
+            "--database-url",
+            database_url,
+        ])
+        .args(args)
         .envs(env.iter().copied())
         .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
         .kill_on_drop(true)
         .spawn()
         .expect("the server binary starts");
@@ -230,15 +250,24 @@ pub async fn start_server_binary(
     let mut lines = tokio::io::BufReader::new(stdout).lines();
     let line = tokio::time::timeout(std::time::Duration::from_secs(30), lines.next_line())
         .await
-        .expect("the server says where it listens")
-        .unwrap()
-        .expect("a line");
+        .expect("the server says where it listens, or ends");
+    let Ok(Some(line)) = line else {
+        let mut err = String::new();
+        let _ = child.stderr.take().unwrap().read_to_string(&mut err).await;
+        let status = child.wait().await.ok();
+        return Err(format!("{status:?}: {err}"));
+    };
+    // Its log is not read: let it go where nobody waits for it.
+    let mut stderr = child.stderr.take().unwrap();
+    tokio::spawn(async move {
+        let _ = tokio::io::copy(&mut stderr, &mut tokio::io::sink()).await;
+    });
     let url = line
         .split_whitespace()
         .find(|w| w.starts_with("http://"))
         .expect("a URL")
         .to_string();
-    (child, url)
+    Ok((child, url))
 }
 
 /// Names, in a child copy of the test binary, the one test it runs alone.
