@@ -149,6 +149,17 @@ impl Game {
                 "`max_steps` must be an integer from 1 to {MAX_STEPS_LIMIT}, not {m}"
             )));
         }
+        if info.family != Family::Grid && spec.max_steps.is_some() {
+            return Err(SetupError::InvalidParams(format!(
+                "`max_steps` is the step limit of a grid game; a {} game ends by its own rules \
+                 (its command and length limits), so leave `max_steps` out",
+                if info.family == Family::Line {
+                    "line"
+                } else {
+                    "ray"
+                }
+            )));
+        }
         match info.family {
             Family::Grid => {
                 let setup = adversary::grid_setup(info.id, &spec.params)?;

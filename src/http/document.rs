@@ -312,24 +312,26 @@ fn create_game_schema(generated: &Value) -> Value {
     let common = &generated["properties"];
     let mut branches = Vec::new();
     for (id, params) in adversary_params() {
-        {
-            let info_id = id;
-            branches.push(json!({
-                "type": "object",
-                "title": info_id,
-                "required": ["adversary"],
-                "additionalProperties": false,
-                "properties": {
-                    "adversary": {"type": "string", "const": info_id},
-                    "params": params,
-                    "seed": {"anyOf": [whole(0), {"type": "null"}], "description": common["seed"]["description"]},
-                    "player": {"type": ["string", "null"], "maxLength": 100, "pattern": "^[^\\u0000]*$",
-                               "description": common["player"]["description"]},
-                    "max_steps": {"type": ["integer", "null"], "minimum": 1, "maximum": MAX_STEPS_LIMIT,
-                                  "description": common["max_steps"]["description"]},
-                },
-            }));
+        let mut branch = json!({
+            "type": "object",
+            "title": id,
+            "required": ["adversary"],
+            "additionalProperties": false,
+            "properties": {
+                "adversary": {"type": "string", "const": id},
+                "params": params,
+                "seed": {"anyOf": [whole(0), {"type": "null"}], "description": common["seed"]["description"]},
+                "player": {"type": ["string", "null"], "maxLength": 100, "pattern": "^[^\\u0000]*$",
+                           "description": common["player"]["description"]},
+            },
+        });
+        // Only a grid game has a step limit; line and ray games end by their own rules.
+        if id.starts_with("grid/") {
+            branch["properties"]["max_steps"] = json!({
+                "type": ["integer", "null"], "minimum": 1, "maximum": MAX_STEPS_LIMIT,
+                "description": common["max_steps"]["description"]});
         }
+        branches.push(branch);
     }
     json!({
         "description": "`POST /v1/games` body: an adversary of `GET /v1/adversaries` and its parameters (missing ones take their defaults). An adversary that is not listed gets adversary_not_found; the rules of `grid/map@1` that the schema cannot state (inline rows of one length with one `S`, a start on a free cell of the map) get validation_failed.",

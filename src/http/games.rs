@@ -43,7 +43,8 @@ pub struct CreateGame {
     pub seed: Option<u64>,
     /// A name for leaderboards and logs.
     pub player: Option<String>,
-    /// The step limit (default: generous, per adversary).
+    /// The step limit of a grid game (default: generous, per adversary); a line or ray game
+    /// ends by its own rules and refuses it.
     #[serde(default, deserialize_with = "crate::game::whole::opt_u64")]
     pub max_steps: Option<u64>,
 }

@@ -497,7 +497,7 @@ impl Tournaments {
                 cell.adversary.clone(),
                 cell.params.clone(),
                 Some(tg.seed),
-                spec.max_steps,
+                spec.max_steps_for(&cell.adversary),
                 Some(tg.entrant.clone()),
             )
             .await

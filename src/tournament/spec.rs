@@ -39,7 +39,8 @@ pub struct TournamentSpec {
         deserialize_with = "crate::game::whole::opt_vec_u64"
     )]
     pub seeds: Option<Vec<u64>>,
-    /// The step limit of every game (default: the adversary's).
+    /// The step limit of every grid game (default: the adversary's). Line and ray games end
+    /// by their own rules and do not take it.
     #[serde(
         default,
         skip_serializing_if = "Option::is_none",
@@ -190,7 +191,21 @@ pub struct Slot {
     pub seed: u64,
 }
 
+/// `max_steps` for a game of `adversary` if it is a grid adversary, else none.
+fn grid_step_limit(max_steps: Option<u64>, adversary: &str) -> Option<u64> {
+    match crate::game::adversary::find(adversary)?.family {
+        crate::game::Family::Grid => max_steps,
+        _ => None,
+    }
+}
+
 impl TournamentSpec {
+    /// The step limit a game of `adversary` gets: `max_steps` for a grid adversary, none for
+    /// the line and ray families, whose games are bounded by their own rules.
+    pub fn max_steps_for(&self, adversary: &str) -> Option<u64> {
+        grid_step_limit(self.max_steps, adversary)
+    }
+
     /// Checks the spec and fills its defaults (seeds, concurrency, every cell's params).
     pub fn validate(mut self) -> Result<TournamentSpec, String> {
         if self.name.trim().is_empty() || self.name.chars().count() > 100 {
@@ -261,12 +276,13 @@ impl TournamentSpec {
                 check_webhook_url(url).map_err(|err| format!("entrant {:?}: {err}", e.key()))?;
             }
         }
+        let max_steps = self.max_steps;
         for (i, cell) in self.cells.iter_mut().enumerate() {
             let spec = GameSpec {
                 adversary: cell.adversary.clone(),
                 params: cell.params.clone(),
                 seed: self.seeds.as_ref().map_or(0, |s| s[0]),
-                max_steps: self.max_steps,
+                max_steps: grid_step_limit(max_steps, &cell.adversary),
             };
             let (_, params) = Game::create(&spec).map_err(|e| format!("cells[{i}]: {e}"))?;
             cell.params = params;

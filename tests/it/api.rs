@@ -183,6 +183,17 @@ async fn bad_input_gets_a_problem_and_changes_nothing() {
             400,
             "validation_failed",
         ),
+        // A line game ends by its own rules: a step limit it would ignore is refused.
+        (
+            json!({"adversary": "line/door@1", "max_steps": 10}),
+            400,
+            "validation_failed",
+        ),
+        (
+            json!({"adversary": "rays/star@1", "max_steps": 10}),
+            400,
+            "validation_failed",
+        ),
         (
             json!({"adversary": "grid/map@1", "params": {"rows": ["S.", "."]}}),
             400,

@@ -423,8 +423,9 @@ impl RaysGame {
     fn check_static(&self, cmd: &RayCommand) -> Result<(), String> {
         if cmd.ray >= self.params.rays as usize {
             return Err(format!(
-                "ray must be in 0..{} (there are {} rays)",
-                self.params.rays, self.params.rays
+                "ray must be an integer from 0 to {} (there are {} rays)",
+                self.params.rays - 1,
+                self.params.rays
             ));
         }
         if !cmd.depth.is_positive() {

@@ -802,7 +802,7 @@ fn rays_params_and_commands() {
         .parse_commands(&json!([{"ray": 1, "depth": "2"}, {"ray": 2, "depth": "2"}]))
         .unwrap_err();
     assert_eq!(e.index, 1);
-    assert!(e.reason.contains("ray must be in 0..2"));
+    assert!(e.reason.contains("ray must be an integer from 0 to 1"));
     let e = g
         .parse_commands(&json!([{"ray": 0, "depth": "0"}]))
         .unwrap_err();
