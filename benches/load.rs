@@ -217,7 +217,11 @@ async fn start_server(database_url: &str) -> (SocketAddr, Arc<LiveGames>, Cancel
     let store = Store::open(database_url).await.unwrap();
     let live = Arc::new(LiveGames::new(store));
     let shutdown = CancellationToken::new();
-    let tournaments = lowerbound::tournament::Tournaments::new(live.clone(), shutdown.clone());
+    let tournaments = lowerbound::tournament::Tournaments::new(
+        live.clone(),
+        shutdown.clone(),
+        lowerbound::Limits::default().tournament_games_at_once,
+    );
     let state = AppState {
         live: live.clone(),
         shutdown: shutdown.clone(),

@@ -78,7 +78,11 @@ pub async fn run_with_ready(
             .with_faults(config.store_faults.clone()),
     );
     let shutdown_token = CancellationToken::new();
-    let tournaments = tournament::Tournaments::new(live.clone(), shutdown_token.clone());
+    let tournaments = tournament::Tournaments::new(
+        live.clone(),
+        shutdown_token.clone(),
+        config.limits.tournament_games_at_once,
+    );
     tournaments.resume_all().await?;
     let state = http::AppState {
         live,

@@ -13,7 +13,8 @@ use tower_governor::GovernorError;
 use tower_governor::governor::GovernorConfigBuilder;
 use tower_governor::key_extractor::KeyExtractor;
 
-/// The limits a server enforces per client. A count or rate of `0` switches that limit off.
+/// The limits a server enforces: per client, and on the tournament games it plays itself. A
+/// count or rate of `0` switches that limit off.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
     /// HTTP requests per second one IP address may send, on average.
@@ -34,6 +35,11 @@ pub struct Limits {
     /// A WebSocket that sends nothing (not even a Pong to the server's Ping) for this long is
     /// closed.
     pub ws_idle_timeout: Duration,
+    /// Tournament games this instance plays itself (house and webhook entrants) at once, over
+    /// every running tournament: each tournament's own `concurrency` applies within it. Many
+    /// tournaments running at once then share the store and the cores with the players'
+    /// requests instead of crowding them out.
+    pub tournament_games_at_once: usize,
 }
 
 impl Default for Limits {
@@ -49,6 +55,7 @@ impl Default for Limits {
             header_read_timeout: Duration::from_secs(10),
             body_read_timeout: Duration::from_secs(10),
             ws_idle_timeout: Duration::from_secs(300),
+            tournament_games_at_once: 32,
         }
     }
 }
@@ -80,6 +87,9 @@ pub struct LimitArgs {
     /// Seconds a WebSocket may stay silent before it is closed.
     #[arg(long, env = "LOWERBOUND_WS_IDLE_TIMEOUT", default_value_t = Limits::default().ws_idle_timeout.as_secs_f64(), value_parser = seconds)]
     pub ws_idle_timeout: f64,
+    /// Tournament games this instance plays itself at once, over all tournaments (0: no limit).
+    #[arg(long, env = "LOWERBOUND_TOURNAMENT_GAMES_AT_ONCE", default_value_t = Limits::default().tournament_games_at_once)]
+    pub tournament_games_at_once: usize,
 }
 
 /// A positive number of seconds, at most a day.
@@ -102,6 +112,7 @@ impl LimitArgs {
             header_read_timeout: Duration::from_secs_f64(self.header_read_timeout),
             body_read_timeout: Duration::from_secs_f64(self.body_read_timeout),
             ws_idle_timeout: Duration::from_secs_f64(self.ws_idle_timeout),
+            tournament_games_at_once: self.tournament_games_at_once,
         }
     }
 }

@@ -13,6 +13,7 @@
 
 use super::{Store, StoreError};
 use serde_json::Value;
+use sqlx::Row;
 
 /// A stored tournament.
 #[derive(Clone, Debug, PartialEq)]
@@ -276,6 +277,27 @@ impl Store {
             .fetch_optional(pool)
             .await?;
             row.as_ref().map(tournament).transpose()
+        })
+    }
+
+    /// Every tournament, newest first, with its games ended either way (as
+    /// [`Progress::done`] counts them), in one query.
+    pub async fn list_tournaments_with_done(
+        &self,
+    ) -> Result<Vec<(TournamentRecord, u64)>, StoreError> {
+        with_pool!(self, pool => {
+            let rows = sqlx::query(
+                "SELECT t.id, t.name, t.spec, t.token_hash, t.status, t.games_total,
+                        (SELECT COUNT(*) FROM tournament_games g
+                          WHERE g.tournament_id = t.id AND g.status IN ('finished', 'forfeit'))
+                          AS done
+                 FROM tournaments t ORDER BY t.created_at DESC, t.id",
+            )
+            .fetch_all(pool)
+            .await?;
+            rows.iter()
+                .map(|row| Ok((tournament(row)?, row.try_get::<i64, _>("done")? as u64)))
+                .collect()
         })
     }
 

@@ -32,7 +32,8 @@ use tokio_util::task::TaskTracker;
 
 /// How many strategy outputs a house player sends in one move request.
 const BATCH: usize = 256;
-/// How often a runner looks for work when it has none.
+/// How soon a runner looks for work again when it found none (the wait doubles while it
+/// keeps finding none, up to [`DISCOVER`]).
 const POLL: Duration = Duration::from_millis(50);
 /// How often an instance looks for running tournaments it has no runner for (created by
 /// another instance on the same database).
@@ -91,6 +92,8 @@ pub struct Tournaments {
     /// The tournaments this instance runs, each with the token that stops its runner.
     runners: Mutex<HashMap<String, CancellationToken>>,
     webhooks: WebhookCaller,
+    /// Permits for the games this instance plays at once, over every tournament.
+    games_at_once: Arc<Semaphore>,
 }
 
 fn hash(token: &str) -> [u8; 32] {
@@ -189,9 +192,19 @@ enum Stopped {
 }
 
 impl Tournaments {
-    /// The service over `live`; its runners stop when `shutdown` is cancelled.
-    pub fn new(live: Arc<LiveGames>, shutdown: CancellationToken) -> Arc<Tournaments> {
+    /// The service over `live`; its runners stop when `shutdown` is cancelled. It plays at
+    /// most `games_at_once` games itself at once over all tournaments (0: no limit).
+    pub fn new(
+        live: Arc<LiveGames>,
+        shutdown: CancellationToken,
+        games_at_once: usize,
+    ) -> Arc<Tournaments> {
+        let games_at_once = match games_at_once {
+            0 => Semaphore::MAX_PERMITS,
+            n => n.min(Semaphore::MAX_PERMITS),
+        };
         Arc::new(Tournaments {
+            games_at_once: Arc::new(Semaphore::new(games_at_once)),
             live,
             shutdown,
             tasks: TaskTracker::new(),
@@ -367,6 +380,7 @@ impl Tournaments {
     ) -> Result<(), StoreError> {
         let permits = Arc::new(Semaphore::new(spec.concurrency() as usize));
         let mut players = JoinSet::new();
+        let mut idle = POLL;
         let result = loop {
             if stop.is_cancelled() {
                 break Ok(());
@@ -391,6 +405,10 @@ impl Tournaments {
             }
             let mut started = false;
             while let Ok(permit) = permits.clone().try_acquire_owned() {
+                // A game needs a place within this tournament and one of the instance's.
+                let Ok(instance_permit) = self.games_at_once.clone().try_acquire_owned() else {
+                    break;
+                };
                 match self
                     .store()
                     .claim_tournament_game(id, Claimant::Server, &self.instance, now_ms())
@@ -404,7 +422,7 @@ impl Tournaments {
                         let id = id.to_string();
                         let stop = stop.clone();
                         players.spawn(async move {
-                            let _permit = permit;
+                            let _permits = (permit, instance_permit);
                             this.play_server_game(&id, &spec, game, &stop).await;
                         });
                     }
@@ -421,12 +439,16 @@ impl Tournaments {
                 break Ok(());
             }
             if started {
+                idle = POLL;
                 continue;
             }
+            // Waiting for pull entrants, for a lost claim's lease or for one of the instance's
+            // places: the look after the next gets further apart, up to DISCOVER, so that many
+            // waiting tournaments do not keep the store busy with their polls.
             tokio::select! {
                 () = stop.cancelled() => {}
-                _ = players.join_next(), if !players.is_empty() => {}
-                () = tokio::time::sleep(POLL) => {}
+                _ = players.join_next(), if !players.is_empty() => idle = POLL,
+                () = tokio::time::sleep(idle) => idle = (idle * 2).min(DISCOVER),
             }
         };
         // The players stop at their next move request; a cancelled or finished tournament
@@ -792,15 +814,16 @@ impl Tournaments {
         Ok((record, spec, progress))
     }
 
-    /// `GET /v1/tournaments` rows.
+    /// `GET /v1/tournaments` rows, in one query whatever their number.
     pub async fn list(&self) -> Result<Vec<Value>, TournamentError> {
-        let mut out = Vec::new();
-        for t in self.store().list_tournaments().await? {
-            let p = self.store().tournament_progress(&t.id).await?;
-            out.push(json!({"id": t.id, "name": t.name, "status": t.status,
-                            "games_total": t.games_total, "games_done": p.done()}));
-        }
-        Ok(out)
+        let rows = self.store().list_tournaments_with_done().await?;
+        Ok(rows
+            .into_iter()
+            .map(|(t, done)| {
+                json!({"id": t.id, "name": t.name, "status": t.status,
+                       "games_total": t.games_total, "games_done": done})
+            })
+            .collect())
     }
 
     /// `GET /v1/tournaments/{id}`.

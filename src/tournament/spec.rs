@@ -47,7 +47,8 @@ pub struct TournamentSpec {
         deserialize_with = "crate::game::whole::opt_u64"
     )]
     pub max_steps: Option<u64>,
-    /// How many games the server plays at once, 1 to 16 (default 2).
+    /// How many of this tournament's games the server plays at once, 1 to 16 (default 2);
+    /// all tournaments together get at most the instance's `--tournament-games-at-once`.
     #[serde(
         default,
         skip_serializing_if = "Option::is_none",

@@ -1039,3 +1039,95 @@ async fn a_webhook_game_resumes_after_a_restart_from_its_stored_moves() {
     assert!(resumed[7..].iter().all(|&(_, r)| !r), "{resumed:?}");
     app.stop().await;
 }
+
+/// A webhook DFS that holds every answer for a while and records how many of its requests
+/// were in flight at once.
+#[derive(Default)]
+struct CountingHook {
+    dfs: DfsHook,
+    in_flight: u32,
+    most_in_flight: u32,
+}
+
+async fn counting_dfs(
+    State(hook): State<Arc<Mutex<CountingHook>>>,
+    Json(req): Json<Value>,
+) -> Response {
+    let game = req["game"].as_str().unwrap().to_string();
+    let seq = req["seq"].as_u64().unwrap();
+    let moves = {
+        let mut h = hook.lock().unwrap();
+        h.in_flight += 1;
+        h.most_in_flight = h.most_in_flight.max(h.in_flight);
+        let d = &mut h.dfs;
+        match d.answers.get(&(game.clone(), seq)) {
+            Some(m) => m.clone(),
+            None => {
+                let s = d.strategies.entry(game.clone()).or_insert_with(|| {
+                    let mut s =
+                        strategy_for("dfs", req["adversary"].as_str().unwrap(), None).unwrap();
+                    s.start(&req).unwrap();
+                    s
+                });
+                let m = s.moves(&req["observation"]).expect("DFS has a move");
+                d.answers.insert((game.clone(), seq), m.clone());
+                m
+            }
+        }
+    };
+    tokio::time::sleep(Duration::from_millis(20)).await;
+    hook.lock().unwrap().in_flight -= 1;
+    Json(json!({"seq": seq, "moves": moves})).into_response()
+}
+
+#[tokio::test]
+async fn many_tournaments_share_the_instances_places_and_are_listed_in_one_go() {
+    let hook = Arc::new(Mutex::new(CountingHook::default()));
+    let url = serve(
+        axum::Router::new()
+            .route("/play", post(counting_dfs))
+            .with_state(hook.clone()),
+    )
+    .await;
+    let app = TestApp::start_with_limits(lowerbound::Limits {
+        tournament_games_at_once: 2,
+        ..lowerbound::Limits::default()
+    })
+    .await;
+    let mut ids = Vec::new();
+    for t in 0..3 {
+        let created = create(
+            &app,
+            json!({"name": format!("shared {t}"), "concurrency": 4, "seeds": [1, 2],
+                   "entrants": [{"name": "hook", "version": "1", "kind": "webhook",
+                                 "url": format!("{url}/play")}],
+                   "cells": [{"adversary": "grid/corridor-2@1", "params": {"q": 3}},
+                             {"adversary": "grid/map@1", "params": {"map": "empty-8-8"}}]}),
+        )
+        .await;
+        ids.push(created["id"].as_str().unwrap().to_string());
+    }
+    for id in &ids {
+        wait_finished(&app, id).await;
+    }
+    let most = hook.lock().unwrap().most_in_flight;
+    // Each tournament alone would play 4 at once: the instance's 2 places bound all three.
+    assert!(most <= 2, "{most} webhook requests at once");
+    assert_eq!(most, 2, "the instance never played two games at once");
+    let (st, _, list) = app.get("/v1/tournaments").await;
+    assert_eq!(st, 200, "{list}");
+    let rows = list["tournaments"].as_array().unwrap();
+    assert_eq!(rows.len(), 3, "{list}");
+    for id in &ids {
+        let row = rows
+            .iter()
+            .find(|r| r["id"] == id.as_str())
+            .expect("listed");
+        assert_eq!(row["status"], "finished");
+        assert_eq!(
+            (row["games_total"].as_u64(), row["games_done"].as_u64()),
+            (Some(4), Some(4))
+        );
+    }
+    app.stop().await;
+}

@@ -1,0 +1,281 @@
+//! The cache and the move path against a real SQLite store.
+
+use super::*;
+use serde_json::json;
+
+/// A store on a fresh temporary SQLite file (the directory lives as long as the guard).
+async fn temporary_store() -> (tempfile::TempDir, Store) {
+    let dir = tempfile::tempdir().unwrap();
+    let url = format!("sqlite://{}?mode=rwc", dir.path().join("t.db").display());
+    let store = Store::open(&url).await.unwrap();
+    (dir, store)
+}
+
+#[tokio::test]
+async fn only_running_games_stay_in_memory() {
+    let (_dir, store) = temporary_store().await;
+    let live = Arc::new(LiveGames::new(store));
+    let a = live
+        .create(
+            "grid/map@1".into(),
+            json!({"rows": ["S."]}),
+            Some(1),
+            None,
+            None,
+        )
+        .await
+        .unwrap();
+    let b = live
+        .create(
+            "grid/map@1".into(),
+            json!({"rows": ["S.."]}),
+            Some(1),
+            None,
+            None,
+        )
+        .await
+        .unwrap();
+    assert_eq!(live.in_memory(), 2);
+    let reply = live
+        .apply_moves(&a.id, Some(&a.token), 0, json!("EW"))
+        .await
+        .unwrap();
+    assert!(matches!(reply, MoveReply::Ok(ref r) if r["status"] == "finished"));
+    assert_eq!(live.in_memory(), 1, "the finished game left memory");
+    // Reading it back does not bring it back into the registry.
+    assert!(live.result(&a.id).await.unwrap().unwrap().is_some());
+    assert!(live.get(&a.id).await.unwrap().is_some());
+    assert_eq!(live.in_memory(), 1);
+    assert!(live.result(&b.id).await.unwrap().unwrap().is_none());
+}
+
+#[tokio::test]
+async fn games_on_one_map_share_a_certificate_made_while_they_are_played() {
+    let (_dir, store) = temporary_store().await;
+    let live = Arc::new(LiveGames::new(store));
+    let params = json!({"map": "maze-32-32-2"});
+    let mut games = Vec::new();
+    for _ in 0..2 {
+        let created = live
+            .create("grid/map@1".into(), params.clone(), Some(1), None, None)
+            .await
+            .unwrap();
+        let handle = live.get(&created.id).await.unwrap().unwrap();
+        let certificate = handle.lock().await.certified_in_advance.clone().unwrap();
+        games.push((created, certificate));
+    }
+    assert!(
+        Arc::ptr_eq(&games[0].1, &games[1].1),
+        "the second game on the map reuses the first one's certificate"
+    );
+    let corridor = live
+        .create(
+            "grid/corridor-2@1".into(),
+            json!({"q": 3}),
+            Some(1),
+            None,
+            None,
+        )
+        .await
+        .unwrap();
+    let handle = live.get(&corridor.id).await.unwrap().unwrap();
+    assert!(handle.lock().await.certified_in_advance.is_none());
+
+    let certificate = &games[0].1;
+    for _ in 0..500 {
+        if certificate.get().is_some() {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+    let certificate = certificate.get().expect("certified within 5 s");
+    // DFS plays the first game to the end in one request; its result carries the
+    // certificate made in advance, which is the one certifying at the end gives.
+    let spec = GameSpec {
+        adversary: "grid/map@1".into(),
+        params: params.clone(),
+        seed: 1,
+        max_steps: None,
+    };
+    let (mut offline_game, filled) = Game::create(&spec).unwrap();
+    let mut dfs = crate::client::strategy_for("dfs", "grid/map@1", Some(1)).unwrap();
+    dfs.start(&json!({"params": filled})).unwrap();
+    let mut walk = String::new();
+    let mut observation = offline_game.take_observation();
+    while offline_game.status() == GameStatus::Running {
+        let moves = dfs.moves(&observation).unwrap();
+        walk.push_str(moves.as_str().unwrap());
+        offline_game.apply(&offline_game.parse_moves(&moves).unwrap());
+        observation = offline_game.take_observation();
+    }
+    let (created, _) = &games[0];
+    let reply = live
+        .apply_moves(&created.id, Some(&created.token), 0, json!(walk))
+        .await
+        .unwrap();
+    let MoveReply::Ok(body) = reply else {
+        panic!("the walk was refused: {reply:?}")
+    };
+    assert_eq!(body["status"], "finished");
+    assert_eq!(body["result"], offline_game.result().unwrap());
+    assert_eq!(
+        body["result"]["opt"]["length"].as_u64(),
+        Some(certificate.length)
+    );
+}
+
+#[test]
+fn observations_serialise_to_the_bytes_of_their_json_values() {
+    // Two copies of one game: one observed through the value, one through the writer.
+    let spec = GameSpec {
+        adversary: "grid/corridor-2@1".into(),
+        params: json!({"q": 6}),
+        seed: 1,
+        max_steps: None,
+    };
+    let (mut by_value, _) = Game::create(&spec).unwrap();
+    let (mut by_writer, _) = Game::create(&spec).unwrap();
+    let mut revealed = 0;
+    for moves in ["E", "EEN", "S", "WWWWW", "N"] {
+        for game in [&mut by_value, &mut by_writer] {
+            let parsed = game.parse_moves(&json!(moves)).unwrap();
+            game.apply(&parsed);
+        }
+        let value = by_value.take_observation();
+        revealed += value["revealed"].as_array().unwrap().len();
+        let mut written = Vec::new();
+        write_observation(&mut by_writer, &mut written);
+        assert_eq!(
+            String::from_utf8(written).unwrap(),
+            serde_json::to_string(&value).unwrap(),
+            "after {moves}"
+        );
+    }
+    assert!(revealed > 5, "the moves revealed cells ({revealed})");
+}
+
+/// The `seq` of an accepted reply, or the failure's kind.
+fn outcome(reply: &Result<EncodedReply, MoveError>) -> String {
+    match reply {
+        Ok(EncodedReply::Ok(body)) => {
+            let body: Value = serde_json::from_slice(body).unwrap();
+            format!("ok seq {}", body["seq"])
+        }
+        Ok(EncodedReply::Illegal { .. }) => "illegal".into(),
+        Err(MoveError::SeqMismatch { expected, .. }) => format!("mismatch {expected}"),
+        Err(MoveError::Store(_)) => "store".into(),
+        Err(e) => format!("{e}"),
+    }
+}
+
+#[tokio::test]
+async fn a_batch_is_answered_in_order_and_stored_all_or_nothing() {
+    let (_dir, store) = temporary_store().await;
+    let faults = FaultSwitch::new();
+    let live = Arc::new(LiveGames::new(store.clone()).with_faults(Some(faults.clone())));
+    let g = live
+        .create(
+            "grid/map@1".into(),
+            json!({"rows": ["S....."]}),
+            Some(1),
+            None,
+            None,
+        )
+        .await
+        .unwrap();
+    let token = Some(g.token.as_str());
+    // Two moves, a stale seq, an identical retry of the second, a third move.
+    let batch = vec![
+        (0, json!("E")),
+        (1, json!("E")),
+        (5, json!("E")),
+        (1, json!("E")),
+        (2, json!("E")),
+    ];
+    let replies = live.apply_move_batch(&g.id, token, batch).await;
+    let outcomes: Vec<String> = replies.iter().map(outcome).collect();
+    assert_eq!(
+        outcomes,
+        ["ok seq 1", "ok seq 2", "mismatch 2", "ok seq 2", "ok seq 3"]
+    );
+    assert_eq!(replies[1].as_ref().unwrap(), replies[3].as_ref().unwrap());
+    let id = g.id.clone();
+    let stored = move |store: Store| {
+        let id = id.clone();
+        async move {
+            let (_, moves) = store.load_game(&id).await.unwrap().unwrap();
+            moves.iter().map(|m| m.seq).collect::<Vec<u64>>()
+        }
+    };
+    assert_eq!(stored(store.clone()).await, [0, 1, 2]);
+
+    // A failing write: a refusal before the first accepted request keeps its answer, the
+    // rest fail, nothing is stored and the game is rebuilt from the store.
+    faults.fail_writes(true);
+    let batch = vec![(9, json!("E")), (3, json!("E")), (4, json!("W"))];
+    let replies = live.apply_move_batch(&g.id, token, batch).await;
+    let outcomes: Vec<String> = replies.iter().map(outcome).collect();
+    assert_eq!(outcomes, ["mismatch 3", "store", "store"]);
+    assert_eq!(
+        live.in_memory(),
+        0,
+        "the game that got ahead of the store left memory"
+    );
+    faults.fail_writes(false);
+    assert_eq!(stored(store.clone()).await, [0, 1, 2]);
+    let replies = live
+        .apply_move_batch(&g.id, token, vec![(3, json!("E"))])
+        .await;
+    assert_eq!(
+        outcome(&replies[0]),
+        "ok seq 4",
+        "seq 3 is still the next one"
+    );
+    let snapshot = live.get(&g.id).await.unwrap().unwrap();
+    assert_eq!(
+        snapshot.lock().await.game.snapshot()["position"],
+        json!([4, 0])
+    );
+}
+
+#[tokio::test]
+async fn a_request_dropped_while_its_move_is_stored_still_completes() {
+    let (_dir, store) = temporary_store().await;
+    let live = Arc::new(LiveGames::new(store.clone()));
+    let g = live
+        .create(
+            "grid/map@1".into(),
+            json!({"rows": ["S..."]}),
+            Some(1),
+            None,
+            None,
+        )
+        .await
+        .unwrap();
+    // The client goes away after the first poll, while the append waits for the disk.
+    let first = live.apply_moves(&g.id, Some(&g.token), 0, json!("E"));
+    let _ = tokio::time::timeout(std::time::Duration::ZERO, first).await;
+    // Its retry is answered, not applied again, and play continues at seq 1.
+    let retry = live
+        .apply_moves(&g.id, Some(&g.token), 0, json!("E"))
+        .await
+        .unwrap();
+    let MoveReply::Ok(retry) = retry else {
+        panic!("the retry was refused: {retry:?}")
+    };
+    assert_eq!(
+        (retry["seq"].as_u64(), retry["applied"].as_u64()),
+        (Some(1), Some(1))
+    );
+    let next = live
+        .apply_moves(&g.id, Some(&g.token), 1, json!("E"))
+        .await
+        .unwrap();
+    assert!(
+        matches!(next, MoveReply::Ok(ref r) if r["seq"] == 2),
+        "{next:?}"
+    );
+    let (_, moves) = store.load_game(&g.id).await.unwrap().unwrap();
+    let stored: Vec<(u64, u64)> = moves.iter().map(|m| (m.seq, m.applied)).collect();
+    assert_eq!(stored, [(0, 1), (1, 1)], "each move stored once");
+}
