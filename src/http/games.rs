@@ -5,7 +5,7 @@ use super::json::{AppJson, AppPath};
 use super::problem::ApiError;
 use crate::game::adversary::SetupError;
 use crate::game::engine::GameStatus;
-use crate::live::{CreateError, EncodedReply, MoveError};
+use crate::live::{CreateError, EncodedReply};
 use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -25,7 +25,6 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(get_replay))
         .routes(routes!(get_picture))
         .routes(routes!(get_picture_png))
-        .routes(routes!(super::ws::game_socket))
 }
 
 /// `POST /v1/games` body.
@@ -113,7 +112,7 @@ async fn create_game(
                 format!("there is no adversary {id:?}; GET /v1/adversaries lists them"),
             ),
             CreateError::Setup(SetupError::InvalidParams(detail)) => ApiError::Validation(detail),
-            CreateError::Store(e) => store_error(e),
+            CreateError::Store(e) => ApiError::from(e),
         })?;
     let location = format!("/v1/games/{}", created.id);
     let body = json!({
@@ -176,7 +175,7 @@ async fn post_moves(
         .live
         .apply_moves_encoded(&id, token.as_deref(), req.seq, req.moves)
         .await
-        .map_err(move_error)?;
+        .map_err(ApiError::from)?;
     match reply {
         // The body was serialised once when the move was applied; sent as it is.
         EncodedReply::Ok(body) => Ok((
@@ -191,32 +190,6 @@ async fn post_moves(
     }
 }
 
-/// Maps a refused move to its problem.
-pub(super) fn move_error(e: MoveError) -> ApiError {
-    match e {
-        MoveError::NotFound(id) => ApiError::GameNotFound(id),
-        e @ MoveError::Unauthorized => ApiError::Unauthorized(e.to_string()),
-        e @ MoveError::Finished(_) => ApiError::GameFinished(e.to_string()),
-        e @ MoveError::SeqMismatch { expected, .. } => ApiError::SeqMismatch {
-            detail: e.to_string(),
-            expected_seq: expected,
-        },
-        MoveError::Invalid(detail) => ApiError::Validation(detail),
-        MoveError::Store(e) => store_error(e),
-    }
-}
-
-fn store_error(e: crate::store::StoreError) -> ApiError {
-    if let crate::store::StoreError::Conflict { game, .. } = &e {
-        return ApiError::GameContended(format!(
-            "other server instances stored requests of game {game} while this one judged \
-             yours, several times over; nothing of it was applied: retry the same request"
-        ));
-    }
-    tracing::warn!(error = %e, "store failure");
-    ApiError::StoreUnavailable
-}
-
 /// Fetches a live game or answers 404.
 async fn live_game(
     state: &AppState,
@@ -226,7 +199,7 @@ async fn live_game(
         .live
         .get_current(id)
         .await
-        .map_err(store_error)?
+        .map_err(ApiError::from)?
         .ok_or_else(|| ApiError::GameNotFound(id.to_string()))
 }
 
@@ -265,7 +238,7 @@ async fn get_result(
     State(state): State<AppState>,
     AppPath(id): AppPath<String>,
 ) -> Result<Response, ApiError> {
-    match state.live.result(&id).await.map_err(store_error)? {
+    match state.live.result(&id).await.map_err(ApiError::from)? {
         None => Err(ApiError::GameNotFound(id)),
         Some(None) => Err(ApiError::GameRunning),
         Some(Some(r)) => Ok(axum::Json((*r).clone()).into_response()),
@@ -288,7 +261,7 @@ async fn get_replay(
         .store()
         .load_game(&id)
         .await
-        .map_err(store_error)?
+        .map_err(ApiError::from)?
         .ok_or_else(|| ApiError::GameNotFound(id.clone()))?;
     let mut out = String::new();
     let header_line = json!({"schema": 1, "adversary": record.adversary, "params": record.params,

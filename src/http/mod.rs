@@ -83,6 +83,7 @@ fn api() -> OpenApiRouter<AppState> {
     OpenApiRouter::with_openapi(ApiDoc::openapi())
         .merge(adversaries::router())
         .merge(games::router())
+        .merge(ws::router())
         .merge(tournaments::router())
         .merge(pictures::router())
 }

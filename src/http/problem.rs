@@ -238,3 +238,36 @@ impl IntoResponse for ApiError {
         response
     }
 }
+
+/// A refused move's problem.
+impl From<crate::live::MoveError> for ApiError {
+    fn from(e: crate::live::MoveError) -> ApiError {
+        use crate::live::MoveError;
+        match e {
+            MoveError::NotFound(id) => ApiError::GameNotFound(id),
+            e @ MoveError::Unauthorized => ApiError::Unauthorized(e.to_string()),
+            e @ MoveError::Finished(_) => ApiError::GameFinished(e.to_string()),
+            e @ MoveError::SeqMismatch { expected, .. } => ApiError::SeqMismatch {
+                detail: e.to_string(),
+                expected_seq: expected,
+            },
+            MoveError::Invalid(detail) => ApiError::Validation(detail),
+            MoveError::Store(e) => ApiError::from(e),
+        }
+    }
+}
+
+/// A store failure's problem: a conflict between instances that outlasted every retry is
+/// `game_contended`; anything else is `store_unavailable` (logged, its cause not shown).
+impl From<crate::store::StoreError> for ApiError {
+    fn from(e: crate::store::StoreError) -> ApiError {
+        if let crate::store::StoreError::Conflict { game, .. } = &e {
+            return ApiError::GameContended(format!(
+                "other server instances stored requests of game {game} while this one judged \
+                 yours, several times over; nothing of it was applied: retry the same request"
+            ));
+        }
+        tracing::warn!(error = %e, "store failure");
+        ApiError::StoreUnavailable
+    }
+}

@@ -1,7 +1,6 @@
 //! `GET /v1/games/{id}/ws`: the move protocol over a WebSocket, with the same rules as HTTP.
 
 use super::AppState;
-use super::games::move_error;
 use super::json::{AppPath, AppQuery};
 use super::problem::ApiError;
 use crate::live::EncodedReply;
@@ -12,6 +11,8 @@ use axum::response::Response;
 use futures_util::{FutureExt, SinkExt};
 use serde::Deserialize;
 use serde_json::{Value, json};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 /// The largest client frame or message accepted, in bytes (a full batch of 4096 moves with
 /// its envelope fits easily).
@@ -19,6 +20,11 @@ pub const MAX_WS_MESSAGE_BYTES: usize = 16 * 1024;
 
 /// The most bytes one read from a socket takes in (see the upgrade below for why not more).
 const WS_READ_BUFFER_BYTES: usize = 8 * 1024;
+
+/// The WebSocket route.
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(game_socket))
+}
 
 /// The query of the WebSocket route.
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
@@ -280,7 +286,7 @@ fn reply_frame(metrics: &Metrics, reply: Result<EncodedReply, crate::live::MoveE
         Ok(EncodedReply::Illegal { detail, fields }) => {
             error_frame(metrics, &ApiError::IllegalMove { detail, fields })
         }
-        Err(e) => error_frame(metrics, &move_error(e)),
+        Err(e) => error_frame(metrics, &ApiError::from(e)),
     }
 }
 

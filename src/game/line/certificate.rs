@@ -6,8 +6,7 @@
 //! last command reaches it; path and ratio recompute exactly. A truncated game's certificate
 //! instead shows a realisation under which an admissible point (distance D) was never visited.
 
-use super::door::{LineCertificate, LineCommand};
-use super::rays::RaysCertificate;
+use super::commands::{LineCommand, RayCommand};
 use super::{Exact, Side};
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
@@ -362,4 +361,64 @@ pub fn check_rays_certificate(c: &RaysCertificate) -> Result<(), String> {
         }
         _ => Err("exactly one of target and unvisited must be given".into()),
     }
+}
+
+/// The certificate of a line game (spec/line.md "Result"); check it with
+/// [`check_line_certificate`](super::check_line_certificate).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LineCertificate {
+    /// `line/door@1`.
+    pub game: String,
+    /// D.
+    pub horizon: Exact,
+    /// λ.
+    pub lambda: Exact,
+    /// υ.
+    pub upsilon: Exact,
+    /// The commands as received (numbers normalised to reduced fractions).
+    pub commands: Vec<LineCommand>,
+    /// Finished: the executed length of every command before the last. Truncated: of every
+    /// command, a realisation under which `unvisited` was never reached.
+    pub executed: Vec<Exact>,
+    /// The target (finished games).
+    pub target: Option<Target>,
+    /// The never-visited admissible point (truncated games).
+    pub unvisited: Option<Unvisited>,
+    /// Path length when the target is reached (finished games).
+    pub path: Option<Exact>,
+    /// path / distance (finished games).
+    pub ratio: Option<Exact>,
+    /// Every opportunity and what the adversary did.
+    pub opportunities: Vec<Opportunity>,
+}
+
+/// The certificate of a rays game; check it with
+/// [`check_rays_certificate`](super::check_rays_certificate).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RaysCertificate {
+    /// `rays/star@1`.
+    pub game: String,
+    /// m.
+    pub rays: u32,
+    /// D.
+    pub horizon: Exact,
+    /// λ.
+    pub lambda: Exact,
+    /// υ.
+    pub upsilon: Exact,
+    /// The excursions as received.
+    pub commands: Vec<RayCommand>,
+    /// Finished: the executed depth of every excursion before the last. Truncated: of every
+    /// excursion, a realisation under which `unvisited` was never reached.
+    pub executed: Vec<Exact>,
+    /// The target (finished games).
+    pub target: Option<Target>,
+    /// The never-visited admissible point (truncated games).
+    pub unvisited: Option<Unvisited>,
+    /// Path length when the target is reached (finished games): 2·Σ executed + distance.
+    pub path: Option<Exact>,
+    /// path / distance.
+    pub ratio: Option<Exact>,
+    /// Every opportunity and what the adversary did.
+    pub opportunities: Vec<Opportunity>,
 }

@@ -1,7 +1,10 @@
 //! `line/door@1`: a blind searcher looks for a door on a line (spec/line.md).
 
 use super::bounds::{self, GreedyState};
-use super::certificate::{Decision, Opportunity, Place, Target, TargetKind, Unvisited};
+use super::certificate::{
+    Decision, LineCertificate, Opportunity, Place, Target, TargetKind, Unvisited,
+};
+use super::commands::LineCommand;
 use super::{
     DEFAULT_MAX_COMMANDS, Exact, IllegalCommand, Model, Observation, PATH_CAP_FACTOR, ParamError,
     ResultBound, Side, Status, decimal_floor_str, floor_decimal, object_keys, parse_number, q_f64,
@@ -10,7 +13,7 @@ use super::{
 use crate::game::ratio::Ratio;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 /// The adversary id.
@@ -147,109 +150,6 @@ impl LineParams {
             "max_commands": self.max_commands,
         })
     }
-}
-
-/// A command of the line game.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum LineCommand {
-    /// `{"dir": "+" | "-", "length": "g"}`: walk a nominal length g > 0 in a direction.
-    Move {
-        /// The direction.
-        dir: Side,
-        /// The nominal length.
-        length: BigRational,
-    },
-    /// `{"goto": "x"}`: walk to position x (error-free games only, |x| <= D).
-    Goto {
-        /// The target position.
-        x: BigRational,
-    },
-}
-
-impl LineCommand {
-    /// Parses one command object, without the game's context (see
-    /// [`LineGame::parse_commands`] for the full check).
-    pub fn from_json(v: &Value) -> Result<LineCommand, String> {
-        const ACCEPTED: &str = "a command is {\"dir\": \"+\" | \"-\", \"length\": \"g\"} with g a positive rational (at most 64 digits), or {\"goto\": \"x\"} in error-free games";
-        let Value::Object(obj) = v else {
-            return Err(ACCEPTED.into());
-        };
-        if let Some(x) = obj.get("goto") {
-            if obj.len() != 1 {
-                return Err(format!("a goto takes no other key; {ACCEPTED}"));
-            }
-            let x = parse_number(x).ok_or_else(|| {
-                format!("goto needs an exact rational (at most 64 digits); {ACCEPTED}")
-            })?;
-            return Ok(LineCommand::Goto { x });
-        }
-        if obj.len() != 2 || !obj.contains_key("dir") || !obj.contains_key("length") {
-            return Err(ACCEPTED.into());
-        }
-        let dir = match obj["dir"].as_str() {
-            Some("+") => Side::Plus,
-            Some("-") => Side::Minus,
-            _ => return Err(format!("dir must be \"+\" or \"-\"; {ACCEPTED}")),
-        };
-        let length = parse_number(&obj["length"])
-            .filter(|g| g.is_positive())
-            .ok_or_else(|| {
-                format!("length must be a positive rational (at most 64 digits); {ACCEPTED}")
-            })?;
-        Ok(LineCommand::Move { dir, length })
-    }
-
-    /// The command as JSON, numbers as exact strings.
-    pub fn to_json(&self) -> Value {
-        match self {
-            LineCommand::Move { dir, length } => {
-                json!({"dir": dir.as_str(), "length": q_str(length)})
-            }
-            LineCommand::Goto { x } => json!({"goto": q_str(x)}),
-        }
-    }
-}
-
-impl Serialize for LineCommand {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        self.to_json().serialize(s)
-    }
-}
-
-impl<'de> Deserialize<'de> for LineCommand {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<LineCommand, D::Error> {
-        let v = Value::deserialize(d)?;
-        LineCommand::from_json(&v).map_err(serde::de::Error::custom)
-    }
-}
-
-/// The certificate of a line game (spec/line.md "Result"); check it with
-/// [`check_line_certificate`](super::check_line_certificate).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LineCertificate {
-    /// `line/door@1`.
-    pub game: String,
-    /// D.
-    pub horizon: Exact,
-    /// λ.
-    pub lambda: Exact,
-    /// υ.
-    pub upsilon: Exact,
-    /// The commands as received (numbers normalised to reduced fractions).
-    pub commands: Vec<LineCommand>,
-    /// Finished: the executed length of every command before the last. Truncated: of every
-    /// command, a realisation under which `unvisited` was never reached.
-    pub executed: Vec<Exact>,
-    /// The target (finished games).
-    pub target: Option<Target>,
-    /// The never-visited admissible point (truncated games).
-    pub unvisited: Option<Unvisited>,
-    /// Path length when the target is reached (finished games).
-    pub path: Option<Exact>,
-    /// path / distance (finished games).
-    pub ratio: Option<Exact>,
-    /// Every opportunity and what the adversary did.
-    pub opportunities: Vec<Opportunity>,
 }
 
 /// The result of a line game.

@@ -47,17 +47,19 @@
 
 pub mod bounds;
 mod certificate;
+mod commands;
 mod door;
 mod rays;
 #[cfg(test)]
 mod tests;
 
 pub use certificate::{
-    Decision as OpportunityDecision, Opportunity, Place, Target, TargetKind, Unvisited,
-    check_line_certificate, check_rays_certificate,
+    Decision as OpportunityDecision, LineCertificate, Opportunity, Place, RaysCertificate, Target,
+    TargetKind, Unvisited, check_line_certificate, check_rays_certificate,
 };
-pub use door::{LineCertificate, LineCommand, LineGame, LineParams, LineResult, Rule};
-pub use rays::{RayCommand, RaysCertificate, RaysGame, RaysParams, RaysResult, rays_tau_table};
+pub use commands::{LineCommand, RayCommand};
+pub use door::{LineGame, LineParams, LineResult, Rule};
+pub use rays::{RaysGame, RaysParams, RaysResult, rays_tau_table};
 
 use crate::game::ratio::parse_rational;
 use crate::game::{AdversaryInfo, Bound, Family};

@@ -5,7 +5,10 @@
 //! implementation with `tools/rays_tau_table.py` (its docstring gives the command), and
 //! rounded down to 6 decimals here. Parameters outside the table are rejected.
 
-use super::certificate::{Decision, Opportunity, Place, Target, TargetKind, Unvisited};
+use super::certificate::{
+    Decision, Opportunity, Place, RaysCertificate, Target, TargetKind, Unvisited,
+};
+use super::commands::RayCommand;
 use super::{
     DEFAULT_MAX_COMMANDS, Exact, IllegalCommand, Model, Observation, PATH_CAP_FACTOR, ParamError,
     ResultBound, Status, decimal_floor_str, mu, object_keys, parse_number, q_int, q_str,
@@ -14,7 +17,7 @@ use crate::game::ratio::{Ratio, parse_rational};
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde::Serialize;
 use serde_json::{Value, json};
 use std::sync::OnceLock;
 
@@ -186,80 +189,6 @@ impl RaysParams {
             "model": self.model.as_str(),
         })
     }
-}
-
-/// An excursion `{"ray": j, "depth": "f"}`: out on ray j to the executed depth (in
-/// [λf, υf]) and back to the origin.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RayCommand {
-    /// The ray, 0 <= j < m.
-    pub ray: usize,
-    /// The nominal depth f > 0.
-    pub depth: BigRational,
-}
-
-impl RayCommand {
-    /// Parses one command object (the ray range is checked by the game).
-    pub fn from_json(v: &Value) -> Result<RayCommand, String> {
-        const ACCEPTED: &str = "a command is {\"ray\": j, \"depth\": \"f\"} with j an integer ray index and f a positive rational (at most 64 digits)";
-        let Value::Object(obj) = v else {
-            return Err(ACCEPTED.into());
-        };
-        if obj.len() != 2 || !obj.contains_key("ray") || !obj.contains_key("depth") {
-            return Err(ACCEPTED.into());
-        }
-        let ray = crate::game::whole::whole_number(&obj["ray"])
-            .ok_or_else(|| format!("ray must be a non-negative integer; {ACCEPTED}"))?
-            as usize;
-        let depth = parse_number(&obj["depth"])
-            .filter(|f| f.is_positive())
-            .ok_or_else(|| format!("depth must be a positive rational; {ACCEPTED}"))?;
-        Ok(RayCommand { ray, depth })
-    }
-}
-
-impl Serialize for RayCommand {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        json!({"ray": self.ray, "depth": q_str(&self.depth)}).serialize(s)
-    }
-}
-
-impl<'de> Deserialize<'de> for RayCommand {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<RayCommand, D::Error> {
-        let v = Value::deserialize(d)?;
-        RayCommand::from_json(&v).map_err(serde::de::Error::custom)
-    }
-}
-
-/// The certificate of a rays game; check it with
-/// [`check_rays_certificate`](super::check_rays_certificate).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RaysCertificate {
-    /// `rays/star@1`.
-    pub game: String,
-    /// m.
-    pub rays: u32,
-    /// D.
-    pub horizon: Exact,
-    /// λ.
-    pub lambda: Exact,
-    /// υ.
-    pub upsilon: Exact,
-    /// The excursions as received.
-    pub commands: Vec<RayCommand>,
-    /// Finished: the executed depth of every excursion before the last. Truncated: of every
-    /// excursion, a realisation under which `unvisited` was never reached.
-    pub executed: Vec<Exact>,
-    /// The target (finished games).
-    pub target: Option<Target>,
-    /// The never-visited admissible point (truncated games).
-    pub unvisited: Option<Unvisited>,
-    /// Path length when the target is reached (finished games): 2·Σ executed + distance.
-    pub path: Option<Exact>,
-    /// path / distance.
-    pub ratio: Option<Exact>,
-    /// Every opportunity and what the adversary did.
-    pub opportunities: Vec<Opportunity>,
 }
 
 /// The result of a rays game.
