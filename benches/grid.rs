@@ -12,6 +12,7 @@
 
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use lowerbound::game::adversary::AnyGridAdversary;
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::adversary::map::BUNDLED_MAPS;
 use lowerbound::game::engine::{Game, GameSpec};
@@ -89,7 +90,7 @@ impl Clock for ThreadCpuTime {
 }
 
 /// A fresh game of adversary `id` with `params`, with the step limit raised out of the way.
-fn new_game(id: &str, params: &Value) -> GridGame {
+fn new_game(id: &str, params: &Value) -> GridGame<AnyGridAdversary> {
     let setup = grid_setup(id, params).expect("valid parameters");
     GridGame::new(setup.adversary, 100_000_000)
 }

@@ -24,7 +24,7 @@ use crate::game::adversary::simple::tree::{
 };
 use crate::game::adversary::simple::{SIMPLE_ID, Simple};
 use crate::game::adversary::{self, SetupError, corridor::CORRIDOR_ID};
-use crate::game::grid::{Cell, CellSet, Dir, GridGame, Polygon};
+use crate::game::grid::{Cell, CellSet, Dir, GridAdversary, GridGame, Polygon};
 use crate::game::offline::{self, SearchLimit, exact_completion, exact_tour};
 use crate::game::ratio::Ratio;
 use rand::{Rng, SeedableRng};
@@ -418,7 +418,7 @@ fn enumerate_walks(tree: &'static BlockTree, report: &mut CertifyReport) -> Walk
         minimum: None,
     };
     let play = |moves: &[Dir]| {
-        let mut g = GridGame::new(Box::new(Simple::with_tree(tree, 1)), 1_000);
+        let mut g = GridGame::new(Simple::with_tree(tree, 1), 1_000);
         let (n, err) = g.apply(moves);
         assert!(err.is_none() && n == moves.len(), "the walk is legal");
         g

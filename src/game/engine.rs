@@ -4,7 +4,7 @@
 //! server keeps nothing else, and [`Game::create`] followed by the same [`Game::apply`] calls
 //! rebuilds it exactly.
 
-use crate::game::adversary::{self, SetupError};
+use crate::game::adversary::{self, AnyGridAdversary, SetupError};
 use crate::game::grid::{self, Dir, GridGame, GridStatus};
 use crate::game::line::{self, LineCommand, LineGame, RayCommand, RaysGame};
 use crate::game::offline::Certificate;
@@ -129,7 +129,7 @@ pub struct Applied {
 pub enum Game {
     /// A grid exploration game (boxed: its state is several hundred bytes, and the boxes keep
     /// every variant of a live game the same small size).
-    Grid(Box<GridGame>),
+    Grid(Box<GridGame<AnyGridAdversary>>),
     /// A door on a line (boxed: its state is much larger than a grid game's).
     Line(Box<LineGame>),
     /// A target on one of m rays (boxed likewise).

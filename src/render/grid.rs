@@ -1,7 +1,7 @@
 //! A grid game as a map: cells, the robot's path, the witness tour, the decisions.
 
 use super::{Svg, esc, num, ramp, short_exact};
-use crate::game::grid::{Cell, Dir, GridGame, GridResult, GridStatus, parse_moves};
+use crate::game::grid::{Cell, Dir, GridAdversary, GridGame, GridResult, GridStatus, parse_moves};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -38,7 +38,11 @@ enum Look {
 
 /// Draws a grid game as it stands. `result` (the scored result of an ended game) adds the
 /// witness tour and the ratio.
-pub fn grid_svg(game: &GridGame, title: &str, result: Option<&GridResult>) -> String {
+pub fn grid_svg<A: GridAdversary>(
+    game: &GridGame<A>,
+    title: &str,
+    result: Option<&GridResult>,
+) -> String {
     let state = game.state();
     let known = &state.known;
     // Rows of revealed cells, north first, each sorted west to east.

@@ -16,7 +16,7 @@ pub use random::RandomWalk;
 pub use smartdfs::SmartDfs;
 pub mod line;
 
-use crate::game::grid::{Cell, Dir, GridGame, GridStatus, Knowledge};
+use crate::game::grid::{Cell, Dir, GridAdversary, GridGame, GridStatus, Knowledge};
 
 /// A grid exploration strategy: it sees only what the robot has seen.
 pub trait GridStrategy {
@@ -27,7 +27,10 @@ pub trait GridStrategy {
 
 /// Plays `strategy` against `game` in process until the game ends or the strategy stops.
 /// Returns the game's status; an illegal move (a strategy bug) stops the play.
-pub fn play_grid(game: &mut GridGame, strategy: &mut dyn GridStrategy) -> GridStatus {
+pub fn play_grid<A: GridAdversary>(
+    game: &mut GridGame<A>,
+    strategy: &mut dyn GridStrategy,
+) -> GridStatus {
     while game.status() == GridStatus::Running {
         let state = game.state();
         let Some(dir) = strategy.next_move(state.position, &state.known) else {

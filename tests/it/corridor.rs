@@ -36,7 +36,7 @@ fn minimum(q: u32) -> Ratio {
 
 /// A finished game against the corridor, with what the tests look at.
 struct Outcome {
-    game: GridGame,
+    game: GridGame<Corridor>,
     polygon: Polygon,
     opt: u64,
     /// The adversary replayed on the game's moves: in the same state as the game's own.
@@ -61,7 +61,7 @@ impl Outcome {
 /// polygon is finite and connected, the adversary's decided polygon is what the robot found,
 /// and no reveal was contradicted.
 fn play(q: u32, strategy: &mut dyn GridStrategy) -> Outcome {
-    let mut game = GridGame::new(Box::new(Corridor::new(q)), MAX_STEPS);
+    let mut game = GridGame::new(Corridor::new(q), MAX_STEPS);
     assert_eq!(
         play_grid(&mut game, strategy),
         GridStatus::Finished,
@@ -161,7 +161,7 @@ fn the_search_reproduces_the_verified_minima() {
         }
         // The witness is a real game: replayed and completed it scores the minimum.
         assert_eq!(c.witness.code, CODE_CASE1);
-        let mut game = GridGame::new(Box::new(Corridor::new(q)), MAX_STEPS);
+        let mut game = GridGame::new(Corridor::new(q), MAX_STEPS);
         let moves: Vec<Dir> = c
             .witness
             .moves

@@ -4,6 +4,7 @@
 //!
 //! Run alone it prints the moves each workload makes: `cargo run --release -p lowerbound-per-move`.
 
+use lowerbound::game::adversary::AnyGridAdversary;
 use lowerbound::game::adversary::grid_setup;
 use lowerbound::game::engine::{Game, GameSpec};
 use lowerbound::game::grid::{Dir, GridGame, GridStatus, moves_to_string};
@@ -25,7 +26,7 @@ fn walk_of(id: &str, params: &Value, strategy: &mut dyn GridStrategy) -> Vec<Dir
 
 /// The engine alone: a recorded DFS walk of the maze-128-128-2 map replayed move by move.
 #[inline(never)]
-fn measured_engine_maze(game: &mut GridGame, walk: &[Dir]) {
+fn measured_engine_maze(game: &mut GridGame<AnyGridAdversary>, walk: &[Dir]) {
     for &d in walk {
         game.step(d).unwrap();
         game.clear_revealed();
@@ -34,7 +35,7 @@ fn measured_engine_maze(game: &mut GridGame, walk: &[Dir]) {
 
 /// The engine alone on the corridor adversary (q = 2000).
 #[inline(never)]
-fn measured_engine_corridor(game: &mut GridGame, walk: &[Dir]) {
+fn measured_engine_corridor(game: &mut GridGame<AnyGridAdversary>, walk: &[Dir]) {
     for &d in walk {
         game.step(d).unwrap();
         game.clear_revealed();
@@ -43,7 +44,7 @@ fn measured_engine_corridor(game: &mut GridGame, walk: &[Dir]) {
 
 /// The engine alone on the simple-polygon blocks (4096 blocks), SmartDFS's walk replayed.
 #[inline(never)]
-fn measured_engine_simple(game: &mut GridGame, walk: &[Dir]) {
+fn measured_engine_simple(game: &mut GridGame<AnyGridAdversary>, walk: &[Dir]) {
     for &d in walk {
         game.step(d).unwrap();
         game.clear_revealed();

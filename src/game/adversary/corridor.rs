@@ -436,6 +436,18 @@ impl GridAdversary for Corridor {
         self.free(cell)
     }
 
+    /// Its answers do not depend on the reveals of the same call: all four at once.
+    #[inline]
+    fn free_around(&mut self, center: Cell, unrevealed: u8) -> Option<u8> {
+        let mut free = 0;
+        for (k, cell) in center.neighbours().into_iter().enumerate() {
+            if unrevealed & (1 << k) != 0 {
+                free |= u8::from(self.free(cell)) << k;
+            }
+        }
+        Some(free)
+    }
+
     fn bound(&self) -> Bound {
         let t = 2 * u64::from(self.q).div_ceil(2);
         Bound::certified(

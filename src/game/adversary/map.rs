@@ -6,7 +6,7 @@
 
 use crate::game::Bound;
 use crate::game::grid::Polygon;
-use crate::game::grid::{Cell, Decision, Dir, GridAdversary, RobotState};
+use crate::game::grid::{Cell, Decision, Dir, GridAdversary, Knowledge, RobotState};
 
 /// The bundled maps, by name (the file name without `.map`).
 pub const BUNDLED_MAPS: &[(&str, &str)] = &[
@@ -394,6 +394,37 @@ impl GridAdversary for MapAdversary {
             "a fixed map forces nothing: the exploration is judged against the map's OPT",
         )
     }
+
+    #[inline]
+    fn free_around(&mut self, center: Cell, unrevealed: u8) -> Option<u8> {
+        let (new, free) = self.show_new_around(center);
+        debug_assert_eq!(new, unrevealed);
+        Some(free)
+    }
+
+    #[inline]
+    fn tracks_reveals(&self) -> bool {
+        true
+    }
+
+    #[inline]
+    fn entered(&mut self, dir: Dir, cell: Cell, known: &Knowledge) -> (u8, u8) {
+        debug_assert_eq!(self.unshown_around(cell), known.unrevealed_around(cell));
+        let shown = self.robot_moved(dir);
+        debug_assert_eq!(
+            self.robot_index_and(cell).1,
+            Some(self.robot_index_and(cell).0)
+        );
+        shown
+    }
+
+    fn bounds(&self) -> Option<(Cell, Cell)> {
+        Some(MapAdversary::bounds(self))
+    }
+
+    fn final_polygon(&self) -> Option<Polygon> {
+        Some(self.reachable_polygon())
+    }
 }
 
 #[cfg(test)]
@@ -441,7 +472,7 @@ mod tests {
             let map = GridMap::bundled(name).unwrap();
             let start = map.default_start().unwrap();
             let adversary = MapAdversary::new(map, start).unwrap();
-            let mut direct = GridGame::new(Box::new(adversary.clone()), 1_000_000);
+            let mut direct = GridGame::new(adversary.clone(), 1_000_000);
             let mut general = GridGame::new(Box::new(Opaque(adversary)), 1_000_000);
             assert_eq!(direct.take_revealed(), general.take_revealed());
             // A blocked step is refused the same way by both, and changes nothing.

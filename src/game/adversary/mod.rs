@@ -7,7 +7,7 @@ pub mod corridor;
 pub mod map;
 pub mod simple;
 
-use crate::game::grid::GridAdversary;
+use crate::game::grid::{Cell, Decision, Dir, GridAdversary, Knowledge, Polygon, RobotState};
 use crate::game::{AdversaryInfo, Bound, Family};
 use serde_json::{Map, Value, json};
 use std::sync::OnceLock;
@@ -23,11 +23,78 @@ pub enum SetupError {
     InvalidParams(String),
 }
 
+/// A grid adversary of the registry as the server plays it: the fixed map, the corridor and the
+/// simple-polygon blocks (the adversaries of the long games) each a variant, so that the engine
+/// ([`GridGame`](crate::game::grid::GridGame)) calls them directly and their per-move work
+/// inlines into the move; any other through the trait object.
+#[derive(Debug)]
+pub enum AnyGridAdversary {
+    /// `grid/map@1`.
+    Map(map::MapAdversary),
+    /// `grid/corridor-2@1`.
+    Corridor(corridor::Corridor),
+    /// `grid/simple-7-6@1`.
+    Simple(simple::Simple),
+    /// Any other.
+    Other(Box<dyn GridAdversary>),
+}
+
+/// `$body` with `$a` bound to the adversary inside `$self`, whichever variant it is.
+macro_rules! each_variant {
+    ($self:expr, $a:ident => $body:expr) => {
+        match $self {
+            AnyGridAdversary::Map($a) => $body,
+            AnyGridAdversary::Corridor($a) => $body,
+            AnyGridAdversary::Simple($a) => $body,
+            AnyGridAdversary::Other($a) => $body,
+        }
+    };
+}
+
+impl GridAdversary for AnyGridAdversary {
+    #[inline]
+    fn after_step(&mut self, state: &RobotState, decisions: &mut Vec<Decision>) {
+        each_variant!(self, a => GridAdversary::after_step(a, state, decisions))
+    }
+
+    #[inline]
+    fn is_free(&mut self, cell: Cell, state: &RobotState) -> bool {
+        each_variant!(self, a => GridAdversary::is_free(a, cell, state))
+    }
+
+    fn bound(&self) -> Bound {
+        each_variant!(self, a => GridAdversary::bound(a))
+    }
+
+    #[inline]
+    fn free_around(&mut self, center: Cell, unrevealed: u8) -> Option<u8> {
+        each_variant!(self, a => GridAdversary::free_around(a, center, unrevealed))
+    }
+
+    #[inline]
+    fn tracks_reveals(&self) -> bool {
+        each_variant!(self, a => GridAdversary::tracks_reveals(a))
+    }
+
+    #[inline]
+    fn entered(&mut self, dir: Dir, cell: Cell, known: &Knowledge) -> (u8, u8) {
+        each_variant!(self, a => GridAdversary::entered(a, dir, cell, known))
+    }
+
+    fn bounds(&self) -> Option<(Cell, Cell)> {
+        each_variant!(self, a => GridAdversary::bounds(a))
+    }
+
+    fn final_polygon(&self) -> Option<Polygon> {
+        each_variant!(self, a => GridAdversary::final_polygon(a))
+    }
+}
+
 /// A grid adversary ready to play, with its parameters as the game records them.
 #[derive(Debug)]
 pub struct GridSetup {
     /// The adversary.
-    pub adversary: Box<dyn GridAdversary>,
+    pub adversary: AnyGridAdversary,
     /// Every parameter, defaults filled in.
     pub params: Value,
     /// The step limit used when the game does not set one.
@@ -201,7 +268,7 @@ fn map_setup(params: &Map<String, Value>) -> Result<GridSetup, SetupError> {
     let free = grid.free_count() as u64;
     let adversary = map::MapAdversary::new(grid, start).map_err(invalid)?;
     Ok(GridSetup {
-        adversary: Box::new(adversary),
+        adversary: AnyGridAdversary::Map(adversary),
         params: normalized,
         // Any sensible exploration of C cells takes at most a few C steps (DFS: 2C - 2).
         default_max_steps: 16 * free + 1000,
@@ -237,7 +304,7 @@ fn corridor_setup(params: &Map<String, Value>) -> Result<GridSetup, SetupError> 
     reject_unknown_keys(params, &["q"])?;
     let q = int_param(params, "q", corridor::DEFAULT_Q as u64, 1..=MAX_CORRIDOR_Q)?;
     Ok(GridSetup {
-        adversary: Box::new(corridor::Corridor::new(q as u32)),
+        adversary: AnyGridAdversary::Corridor(corridor::Corridor::new(q as u32)),
         params: json!({ "q": q }),
         // The final polygon has O(q) cells; DFS needs about 8q steps.
         default_max_steps: 64 * q + 1000,
@@ -275,7 +342,7 @@ fn simple_setup(params: &Map<String, Value>) -> Result<GridSetup, SetupError> {
         1..=simple::MAX_BLOCKS,
     )?;
     Ok(GridSetup {
-        adversary: Box::new(simple::Simple::new(blocks)),
+        adversary: AnyGridAdversary::Simple(simple::Simple::new(blocks)),
         params: json!({ "blocks": blocks }),
         // A block has at most 16 cells; even a random walk's budget plus a greedy finish
         // stays far below this.

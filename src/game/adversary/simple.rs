@@ -242,6 +242,18 @@ impl GridAdversary for Simple {
         self.free(cell)
     }
 
+    /// Its answers do not depend on the reveals of the same call: all four at once.
+    #[inline]
+    fn free_around(&mut self, center: Cell, unrevealed: u8) -> Option<u8> {
+        let mut free = 0;
+        for (k, cell) in center.neighbours().into_iter().enumerate() {
+            if unrevealed & (1 << k) != 0 {
+                free |= u8::from(self.free(cell)) << k;
+            }
+        }
+        Some(free)
+    }
+
     fn bound(&self) -> Bound {
         simple_bound()
     }
@@ -277,9 +289,9 @@ mod tests {
     /// direct game's state. Returns the number of moves, the status and the decisions.
     fn same_on_both_paths(
         blocks: u64,
-        mut choose: impl FnMut(&GridGame) -> Option<Dir>,
+        mut choose: impl FnMut(&GridGame<Simple>) -> Option<Dir>,
     ) -> (u64, GridStatus, Vec<Decision>) {
-        let mut direct = GridGame::new(Box::new(Simple::new(blocks)), 100_000);
+        let mut direct = GridGame::new(Simple::new(blocks), 100_000);
         let mut general = GridGame::new(Box::new(Opaque(Simple::new(blocks))), 100_000);
         assert_eq!(direct.take_revealed(), general.take_revealed());
         while direct.status() == GridStatus::Running {

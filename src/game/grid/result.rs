@@ -1,6 +1,6 @@
 //! The scored result of a grid game, with its certificate.
 
-use super::{Cell, Decision, GridGame, GridStatus, moves_to_string};
+use super::{Cell, Decision, GridAdversary, GridGame, GridStatus, moves_to_string};
 use crate::game::Bound;
 use crate::game::offline;
 use crate::game::ratio::Ratio;
@@ -57,7 +57,7 @@ pub struct PolygonSummary {
 
 /// Scores an ended game: certifies OPT for the final polygon and computes the ratios.
 /// Returns `None` while the game is running.
-pub fn grid_result(game: &GridGame) -> Option<GridResult> {
+pub fn grid_result<A: GridAdversary>(game: &GridGame<A>) -> Option<GridResult> {
     grid_result_with(game, None)
 }
 
@@ -65,8 +65,8 @@ pub fn grid_result(game: &GridGame) -> Option<GridResult> {
 /// beforehand (`offline::certify` of that polygon from the start), so that scoring a finished
 /// map game does not search for a tour. It is used only for a finished game, whose final
 /// polygon is that one; a truncated game, or `None`, is certified here.
-pub fn grid_result_with(
-    game: &GridGame,
+pub fn grid_result_with<A: GridAdversary>(
+    game: &GridGame<A>,
     certified_in_advance: Option<&offline::Certificate>,
 ) -> Option<GridResult> {
     if game.status() == GridStatus::Running {
@@ -122,13 +122,43 @@ pub fn grid_result_with(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::game::adversary::grid_setup;
-    use crate::game::grid::Dir;
-    use serde_json::json;
+    use crate::game::grid::{CellSet, Dir, GridAdversary, RobotState};
 
-    fn game(rows: &[&str]) -> GridGame {
-        let setup = grid_setup("grid/map@1", &json!({ "rows": rows })).unwrap();
-        GridGame::new(setup.adversary, 1000)
+    /// A fixed polygon drawn as rows from the top down, `S` the start (a map without the
+    /// registry's checks, so that the engine is tested on its own).
+    #[derive(Debug)]
+    struct Rows(CellSet);
+
+    impl GridAdversary for Rows {
+        fn is_free(&mut self, cell: Cell, _: &RobotState) -> bool {
+            self.0.contains(&cell)
+        }
+
+        fn bound(&self) -> Bound {
+            Bound::certified("1", "a fixed polygon")
+        }
+    }
+
+    fn rows_adversary(rows: &[&str]) -> Rows {
+        let (sx, sy) = rows
+            .iter()
+            .enumerate()
+            .find_map(|(y, r)| r.find('S').map(|x| (x as i32, y as i32)))
+            .expect("one S");
+        let mut free = CellSet::default();
+        for (y, r) in rows.iter().enumerate() {
+            for (x, c) in r.chars().enumerate() {
+                if c != '#' {
+                    // Rows go down, y goes north.
+                    free.insert(Cell::new(x as i32 - sx, sy - y as i32));
+                }
+            }
+        }
+        Rows(free)
+    }
+
+    fn game(rows: &[&str]) -> GridGame<Rows> {
+        GridGame::new(rows_adversary(rows), 1000)
     }
 
     #[test]
@@ -143,8 +173,7 @@ mod tests {
 
     #[test]
     fn a_truncated_game_has_no_ratio_but_a_certified_polygon() {
-        let setup = grid_setup("grid/map@1", &json!({"rows": ["S..."]})).unwrap();
-        let mut g = GridGame::new(setup.adversary, 2);
+        let mut g = GridGame::new(rows_adversary(&["S..."]), 2);
         assert_eq!(g.apply(&[Dir::E, Dir::W]), (2, None));
         assert_eq!(g.status(), GridStatus::Truncated);
         let r = grid_result(&g).unwrap();

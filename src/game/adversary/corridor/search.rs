@@ -195,7 +195,7 @@ pub fn exact_completion(
 /// completion) / OPT with the decision code. `None` if the moves never reach such a decision.
 /// This is the "simulated" ratio of `spec/corridor-2.md`.
 pub fn ratio_at_decision(q: u32, moves: &[Dir]) -> Option<(Ratio, String)> {
-    let mut game = GridGame::new(Box::new(Corridor::new(q)), u64::MAX);
+    let mut game = GridGame::new(Corridor::new(q), u64::MAX);
     // A twin of the game's adversary: it sees the same positions and steps, so it is in the
     // same state and can show the decided polygon.
     let mut twin = Corridor::new(q);
@@ -226,7 +226,7 @@ impl Score {
 
 /// Scores a game whose adversary (`twin`) has just decided the polygon, and checks that no
 /// revealed cell contradicts the decided polygon.
-fn score_decided(game: &GridGame, twin: &Corridor) -> (Score, String) {
+fn score_decided(game: &GridGame<Corridor>, twin: &Corridor) -> (Score, String) {
     let polygon = twin.final_polygon().expect("decided");
     let known = &game.state().known;
     for reveal in known.revealed() {
@@ -302,7 +302,7 @@ impl Search {
             return;
         }
         let moves = self.moves(id);
-        let mut game = GridGame::new(Box::new(Corridor::new(self.q)), u64::MAX);
+        let mut game = GridGame::new(Corridor::new(self.q), u64::MAX);
         let (applied, err) = game.apply(&moves);
         assert!(
             err.is_none() && applied == moves.len(),

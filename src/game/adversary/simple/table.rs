@@ -289,7 +289,10 @@ pub fn search_setup(
     )?;
     let cells = u64::from(named.table().rows * named.table().cols);
     Ok(crate::game::adversary::GridSetup {
-        adversary: Box::new(SearchBlocks::new(named.table(), blocks)),
+        adversary: crate::game::adversary::AnyGridAdversary::Other(Box::new(SearchBlocks::new(
+            named.table(),
+            blocks,
+        ))),
         params: json!({"tree": name, "blocks": blocks}),
         // A block has at most 64 cells; a random walk's budget plus a greedy finish stays far
         // below this.
