@@ -104,7 +104,8 @@ pub struct Metrics {
     pub tournament_games_claimed: Counter,
     /// Problems answered (HTTP responses and WebSocket error frames), by code.
     pub problems: Family<ProblemLabels, Counter>,
-    /// Cached games found behind the store (another instance had moved them) and reloaded.
+    /// Cached games found behind the store (another instance had moved them on) and brought up
+    /// to it: the requests they missed applied, or the game reloaded.
     pub stale_reloads: Counter,
 }
 
@@ -184,7 +185,7 @@ impl Metrics {
         let stale_reloads = Counter::default();
         registry.register(
             "stale_game_reloads",
-            "Cached games found behind the shared store (another instance moved them) and reloaded",
+            "Cached games found behind the shared store (another instance moved them on) and brought up to it",
             stale_reloads.clone(),
         );
         Metrics {

@@ -9,10 +9,14 @@
 //! about, and any of them may be asked about any game. The store is the arbiter: a move is
 //! stored only if the game still has as many requests stored as the cache had when it applied
 //! the move (compared and set in the commit's own statement), so a cache that another instance
-//! has overtaken is found out by its own write, reloaded, and the request judged again on the
-//! game as stored: it gets the reply a single server would give. Reads (snapshot, result,
-//! picture, the WebSocket's token check) first ask the store how many requests it holds, and
-//! reload a cache that is behind. With an SQLite file, which one process serves, the cache is
+//! has overtaken is found out by its own write (or by a first request that only the newer game
+//! would accept), brought up to the store, and the request judged again on the game as stored:
+//! it gets the reply a single server would give. Bringing a cache up applies only the requests
+//! it missed (stored requests never change), so a game played with every request sent to a
+//! random instance costs each request a few stored rows, not its whole history; a cache that
+//! had applied moves the store refused is reloaded instead. Reads (snapshot, result, picture,
+//! the WebSocket's token check) first ask the store how many requests it holds, and bring a
+//! cache that is behind up to it. With an SQLite file, which one process serves, the cache is
 //! the truth and none of this is paid.
 
 use crate::game::adversary::SetupError;
@@ -429,15 +433,40 @@ impl LiveGames {
             return Ok(None);
         };
         {
-            let live = handle.lock().await;
+            let mut live = handle.lock().await;
             if live.seq >= stored && live.token_hash == token_hash {
                 drop(live);
                 return Ok(Some(handle));
             }
+            self.metrics.stale_reloads.inc();
+            if self.catch_up(id, &mut live, token_hash).await.is_ok() {
+                let running = live.game.status() == GameStatus::Running;
+                drop(live);
+                if !running {
+                    self.evict(id, &handle);
+                }
+                return Ok(Some(handle));
+            }
         }
         self.evict(id, &handle);
-        self.metrics.stale_reloads.inc();
         Box::pin(self.load(id)).await
+    }
+
+    /// Brings a cached game that is behind the store up to it, in place: the requests other
+    /// instances stored since are read (only those: stored requests never change) and applied
+    /// in order, and the stored token taken. A game that cannot catch up this way (a read
+    /// failed, or a request did not replay) is left for the caller to evict and reload.
+    async fn catch_up(
+        &self,
+        id: &str,
+        live: &mut LiveGame,
+        token_hash: [u8; 32],
+    ) -> Result<(), StoreError> {
+        let moves = self.store.moves_from(id, live.seq).await?;
+        requests::replay_requests(live, &moves, None)
+            .map_err(|what| StoreError::Corrupt(format!("game {id}: {what}")))?;
+        live.token_hash = token_hash;
+        Ok(())
     }
 
     /// Drops game `id` from memory if `handle` is still the one cached (another request may
@@ -552,7 +581,7 @@ impl LiveGames {
         }
         // Another instance may have moved the game on: the cached game is then judged stale
         // (by the store's version check, or a request that only a newer game would accept),
-        // reloaded, and the requests judged again.
+        // brought up to the store, and the requests judged again.
         let n = requests.len();
         let mut requests = requests;
         for _ in 0..STALE_RETRIES {
@@ -605,11 +634,17 @@ impl LiveGames {
                     reply,
                     Err(MoveError::Unauthorized | MoveError::SeqMismatch { .. })
                 )
-                && self.behind_store(id, loaded_at, &live).await
+                && let Some(token_hash) = self.behind_store(id, loaded_at, &live).await
             {
-                drop(live);
-                self.evict(id, &handle);
+                // Nothing was applied: the cached game is the stored one's prefix, and
+                // catching up makes it the stored game (else it is loaded afresh).
                 self.metrics.stale_reloads.inc();
+                let caught_up = self.catch_up(id, &mut live, token_hash).await.is_ok();
+                let running = live.game.status() == GameStatus::Running;
+                drop(live);
+                if !caught_up || !running {
+                    self.evict(id, &handle);
+                }
                 return Attempt::Stale(StoreError::Conflict {
                     game: id.to_string(),
                     seq: loaded_at,
@@ -673,11 +708,16 @@ impl LiveGames {
     }
 
     /// Whether the store holds more requests of game `id` than the cache had (`loaded_at`),
-    /// or another token: then the cache is behind another instance's writes.
-    async fn behind_store(&self, id: &str, loaded_at: u64, live: &LiveGame) -> bool {
+    /// or another token: then the cache is behind another instance's writes, and this is the
+    /// stored token's hash.
+    async fn behind_store(&self, id: &str, loaded_at: u64, live: &LiveGame) -> Option<[u8; 32]> {
         match self.store.game_version(id).await {
-            Ok(Some((stored, token_hash))) => stored > loaded_at || token_hash != live.token_hash,
-            _ => false,
+            Ok(Some((stored, token_hash)))
+                if stored > loaded_at || token_hash != live.token_hash =>
+            {
+                Some(token_hash)
+            }
+            _ => None,
         }
     }
 

@@ -195,28 +195,42 @@ pub fn replay(record: GameRecord, moves: &[MoveRecord]) -> Result<LiveGame, Stor
         _slot: None,
         certified_in_advance: None,
     };
-    for (i, m) in moves.iter().enumerate() {
-        if m.seq != i as u64 {
-            return Err(corrupt(format!("request {i} has seq {}", m.seq)));
+    replay_requests(&mut live, moves, record.result.as_ref()).map_err(corrupt)?;
+    Ok(live)
+}
+
+/// Applies stored requests `moves` to `live`, which must be at the first one's `seq`: what a
+/// replay does from the start and a catch-up from where a cached game stood. The reply to the
+/// last is rebuilt, so that a retry of it gets the same answer. A game that ends gets
+/// `stored_result` (the result as stored), or its result computed again (the same: a game is
+/// deterministic). Err says which request did not replay as it was played.
+pub(super) fn replay_requests(
+    live: &mut LiveGame,
+    moves: &[MoveRecord],
+    stored_result: Option<&Value>,
+) -> Result<(), String> {
+    for m in moves {
+        if m.seq != live.seq {
+            return Err(format!("request {} has seq {}", live.seq, m.seq));
         }
-        let parsed = live.game.parse_moves(&m.moves).map_err(corrupt)?;
+        let parsed = live.game.parse_moves(&m.moves)?;
         let applied = live.game.apply(&parsed);
         if applied.applied as u64 != m.applied {
-            return Err(corrupt(format!(
-                "request {i} applied {} moves on replay, {} when played",
-                applied.applied, m.applied
-            )));
+            return Err(format!(
+                "request {} applied {} moves on replay, {} when played",
+                m.seq, applied.applied, m.applied
+            ));
         }
         live.seq += 1;
         if live.game.status() != GameStatus::Running {
-            live.result = record
-                .result
-                .clone()
-                .or_else(|| live.game.result())
+            let in_advance = live.certified_in_advance.as_ref().and_then(|c| c.get());
+            live.result = stored_result
+                .cloned()
+                .or_else(|| live.game.result_with(in_advance))
                 .map(Arc::new);
         }
-        let reply = build_reply(&mut live, applied);
+        let reply = build_reply(live, applied);
         live.last = Some((m.seq, m.moves.clone(), reply));
     }
-    Ok(live)
+    Ok(())
 }

@@ -1,6 +1,7 @@
 //! The cache and the move path against a real SQLite store.
 
 use super::*;
+use crate::store::MoveRecord;
 use serde_json::json;
 
 /// A store on a fresh temporary SQLite file (the directory lives as long as the guard).
@@ -278,4 +279,48 @@ async fn a_request_dropped_while_its_move_is_stored_still_completes() {
     let (_, moves) = store.load_game(&g.id).await.unwrap().unwrap();
     let stored: Vec<(u64, u64)> = moves.iter().map(|m| (m.seq, m.applied)).collect();
     assert_eq!(stored, [(0, 1), (1, 1)], "each move stored once");
+}
+
+/// A fixed map and the stored requests that explore it: `S...` over `.##.`.
+fn explored_map() -> (GameRecord, Vec<MoveRecord>) {
+    let record = GameRecord {
+        id: "caught-up".into(),
+        adversary: "grid/map@1".into(),
+        params: json!({"rows": ["S...", ".##."]}),
+        seed: 0,
+        max_steps: None,
+        token_hash: [1; 32],
+        player: None,
+        status: GameStatus::Running,
+        result: None,
+    };
+    let moves = [("EEE", 3), ("S", 1), ("NWWW", 4), ("S", 1), ("N", 1)]
+        .iter()
+        .enumerate()
+        .map(|(seq, (m, applied))| MoveRecord {
+            seq: seq as u64,
+            moves: json!(m),
+            applied: *applied,
+        })
+        .collect();
+    (record, moves)
+}
+
+#[test]
+fn a_game_caught_up_from_a_prefix_is_the_game_replayed_whole() {
+    let (record, moves) = explored_map();
+    let whole = replay(record.clone(), &moves).unwrap();
+    assert_eq!(whole.seq, 5);
+    assert!(whole.result.is_some(), "the walk explores the map");
+    for cut in 0..moves.len() {
+        let mut caught_up = replay(record.clone(), &moves[..cut]).unwrap();
+        requests::replay_requests(&mut caught_up, &moves[cut..], None).unwrap();
+        assert_eq!(caught_up.seq, whole.seq, "from {cut}");
+        assert_eq!(caught_up.last, whole.last, "from {cut}: the last reply");
+        assert_eq!(caught_up.result, whole.result, "from {cut}");
+    }
+    // Requests missing in between are refused, not skipped.
+    let mut at_two = replay(record, &moves[..2]).unwrap();
+    let gap = requests::replay_requests(&mut at_two, &moves[3..], None).unwrap_err();
+    assert!(gap.contains("request 2 has seq 3"), "{gap}");
 }

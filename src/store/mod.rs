@@ -283,6 +283,16 @@ impl Store {
         }
     }
 
+    /// Game `id`'s stored move requests from `seq` on, in order: what a cached game at `seq`
+    /// misses of what other instances stored (stored requests never change, so these are
+    /// exactly the missing ones).
+    pub async fn moves_from(&self, id: &str, seq: u64) -> Result<Vec<MoveRecord>, StoreError> {
+        match self {
+            Store::Sqlite(s) => Box::pin(s.moves_from(id, seq)).await,
+            Store::Postgres(s) => Box::pin(s.moves_from(id, seq)).await,
+        }
+    }
+
     /// Closes the connections, waiting for pending writes.
     pub async fn close(&self) {
         match self {

@@ -242,6 +242,24 @@ impl PostgresStore {
         Ok(Some((game, moves)))
     }
 
+    pub(super) async fn moves_from(
+        &self,
+        id: &str,
+        seq: u64,
+    ) -> Result<Vec<MoveRecord>, StoreError> {
+        if id.contains('\0') {
+            return Ok(Vec::new());
+        }
+        let rows = sqlx::query(
+            "SELECT seq, moves, applied FROM moves WHERE game_id = $1 AND seq >= $2 ORDER BY seq",
+        )
+        .bind(id)
+        .bind(seq as i64)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(|r| move_from_row(id, r)).collect()
+    }
+
     pub(super) async fn close(&self) {
         // Appends already queued are committed first: the pool waits for its connections.
         self.pool.close().await;

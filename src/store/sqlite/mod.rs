@@ -374,6 +374,21 @@ impl SqliteStore {
         Ok(Some((game, moves)))
     }
 
+    pub(super) async fn moves_from(
+        &self,
+        id: &str,
+        seq: u64,
+    ) -> Result<Vec<MoveRecord>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT seq, moves, applied FROM moves WHERE game_id = ? AND seq >= ? ORDER BY seq",
+        )
+        .bind(id)
+        .bind(seq as i64)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(|r| move_from_row(id, r)).collect()
+    }
+
     pub(super) async fn close(&self) {
         let (closed, writer_closed) = oneshot::channel();
         if self.appends.send(WriterJob::Close(closed)).is_ok() {
