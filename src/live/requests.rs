@@ -4,7 +4,7 @@
 //! requests. The store and the cache around them are the parent module's.
 
 use super::{EncodedReply, LiveGame, MoveError};
-use crate::game::engine::{Game, GameSpec, GameStatus};
+use crate::game::engine::{Game, GameStatus};
 use crate::store::{Ending, GameRecord, MoveRecord, StoreError};
 use axum::body::Bytes;
 use serde::Serialize;
@@ -175,12 +175,7 @@ pub fn write_observation(game: &mut Game, out: &mut Vec<u8>) {
 /// Rebuilds a live game from its stored record and requests; the last request's reply is
 /// rebuilt too, so a client retrying it after a restart gets the same answer.
 pub fn replay(record: GameRecord, moves: &[MoveRecord]) -> Result<LiveGame, StoreError> {
-    let spec = GameSpec {
-        adversary: record.adversary.clone(),
-        params: record.params.clone(),
-        seed: record.seed,
-        max_steps: record.max_steps,
-    };
+    let spec = record.spec();
     let corrupt = |what: String| StoreError::Corrupt(format!("game {}: {what}", record.id));
     let (mut game, _) = Game::create(&spec).map_err(|e| corrupt(e.to_string()))?;
     game.take_observation();

@@ -63,6 +63,19 @@ pub struct GameRecord {
     pub result: Option<Value>,
 }
 
+impl GameRecord {
+    /// What determines the game besides its moves: replaying the stored requests on the game
+    /// this sets up gives the game back.
+    pub fn spec(&self) -> crate::game::engine::GameSpec {
+        crate::game::engine::GameSpec {
+            adversary: self.adversary.clone(),
+            params: self.params.clone(),
+            seed: self.seed,
+            max_steps: self.max_steps,
+        }
+    }
+}
+
 /// One accepted move request.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MoveRecord {

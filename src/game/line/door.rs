@@ -7,8 +7,8 @@ use super::certificate::{
 use super::commands::LineCommand;
 use super::{
     DEFAULT_MAX_COMMANDS, Exact, IllegalCommand, Model, Observation, PATH_CAP_FACTOR, ParamError,
-    ResultBound, Side, Status, decimal_floor_str, floor_decimal, object_keys, parse_number, q_f64,
-    q_int, q_str,
+    ResultBound, Side, Status, decimal_floor_str, floor_decimal, object_keys, q_f64, q_int, q_str,
+    read_search_params,
 };
 use crate::game::ratio::Ratio;
 use num_rational::BigRational;
@@ -92,23 +92,13 @@ impl LineParams {
             "params of line/door@1",
         )
         .map_err(ParamError)?;
-        if let Some(h) = obj.get("horizon") {
-            p.horizon = parse_number(h).ok_or_else(|| {
-                ParamError::new(
-                    "horizon must be a rational in [2, 2^512] (a string such as \"1048576\" or an integer, at most 64 digits)",
-                )
-            })?;
-        }
-        if let Some(d) = obj.get("delta") {
-            p.delta = parse_number(d).ok_or_else(|| {
-                ParamError::new(
-                    "delta must be a rational in [0, 1) (a string such as \"0.1\" or \"1/10\", at most 64 digits)",
-                )
-            })?;
-        }
-        if let Some(m) = obj.get("model") {
-            p.model = Model::parse(m)?;
-        }
+        read_search_params(
+            obj,
+            "a rational in [2, 2^512]",
+            &mut p.horizon,
+            &mut p.delta,
+            &mut p.model,
+        )?;
         if let Some(r) = obj.get("rule") {
             p.rule = match r.as_str() {
                 Some("dynamic") => Rule::Dynamic,

@@ -385,6 +385,38 @@ pub(crate) fn object_keys<'a>(
     Ok(obj)
 }
 
+/// The parameters both search games take, read from `obj` into `horizon`, `delta` and `model`
+/// where given (the others keep their defaults): the horizon D, the error bound δ and the
+/// error model. `horizon_accepted` says which horizons the game takes, for the error.
+pub(crate) fn read_search_params(
+    obj: &serde_json::Map<String, serde_json::Value>,
+    horizon_accepted: &str,
+    horizon: &mut BigRational,
+    delta: &mut BigRational,
+    model: &mut Model,
+) -> Result<(), ParamError> {
+    if let Some(h) = obj.get("horizon") {
+        *horizon = parse_number(h).ok_or_else(|| {
+            ParamError::new(format!(
+                "horizon must be {horizon_accepted} (a string such as \"1048576\" or an integer, \
+                 at most 64 digits)"
+            ))
+        })?;
+    }
+    if let Some(d) = obj.get("delta") {
+        *delta = parse_number(d).ok_or_else(|| {
+            ParamError::new(
+                "delta must be a rational in [0, 1) (a string such as \"0.1\" or \"1/10\", at \
+                 most 64 digits)",
+            )
+        })?;
+    }
+    if let Some(m) = obj.get("model") {
+        *model = Model::parse(m)?;
+    }
+    Ok(())
+}
+
 /// μ_m = m^m / (m-1)^(m-1), exact.
 pub fn mu(m: u32) -> BigRational {
     let mm = BigInt::from(m);

@@ -11,7 +11,7 @@ use super::certificate::{
 use super::commands::RayCommand;
 use super::{
     DEFAULT_MAX_COMMANDS, Exact, IllegalCommand, Model, Observation, PATH_CAP_FACTOR, ParamError,
-    ResultBound, Status, decimal_floor_str, mu, object_keys, parse_number, q_int, q_str,
+    ResultBound, Status, decimal_floor_str, mu, object_keys, q_int, q_str, read_search_params,
 };
 use crate::game::ratio::{Ratio, parse_rational};
 use num_bigint::BigInt;
@@ -133,21 +133,13 @@ impl RaysParams {
                 .ok_or_else(|| ParamError::new("rays must be an integer >= 2"))?
                 as u32;
         }
-        if let Some(h) = obj.get("horizon") {
-            p.horizon = parse_number(h).ok_or_else(|| {
-                ParamError::new(
-                    "horizon must be an exact rational (a string such as \"1048576\" or an integer)",
-                )
-            })?;
-        }
-        if let Some(d) = obj.get("delta") {
-            p.delta = parse_number(d).ok_or_else(|| {
-                ParamError::new("delta must be a rational in [0, 1) (a string such as \"1/10\")")
-            })?;
-        }
-        if let Some(m) = obj.get("model") {
-            p.model = Model::parse(m)?;
-        }
+        read_search_params(
+            obj,
+            "an exact rational of the τ table (`rays_tau_table`)",
+            &mut p.horizon,
+            &mut p.delta,
+            &mut p.model,
+        )?;
         p.validate()?;
         Ok(p)
     }

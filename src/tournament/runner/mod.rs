@@ -12,7 +12,7 @@ use super::leaderboard::{Leaderboard, leaderboard};
 use super::spec::{EntrantKind, TournamentSpec};
 use super::webhook::{WebhookCaller, WebhookRequest};
 use crate::client::strategy_for;
-use crate::game::engine::{Game, GameSpec, GameStatus};
+use crate::game::engine::{Game, GameStatus};
 use crate::live::{CreateError, LiveGames, MoveError, MoveReply};
 use crate::store::tournaments::{
     Claimant, EntrantRecord, Progress, TournamentGame, TournamentRecord,

@@ -30,12 +30,7 @@ pub(super) fn replayed(
     record: &GameRecord,
     moves: &[MoveRecord],
 ) -> Result<(Game, Value), StoreError> {
-    let spec = GameSpec {
-        adversary: record.adversary.clone(),
-        params: record.params.clone(),
-        seed: record.seed,
-        max_steps: record.max_steps,
-    };
+    let spec = record.spec();
     let corrupt = |e: String| StoreError::Corrupt(format!("game {}: {e}", record.id));
     let (mut game, _) = Game::create(&spec).map_err(|e| corrupt(e.to_string()))?;
     for m in moves {
@@ -245,22 +240,17 @@ impl Tournaments {
         game: &ServerGame<'_>,
         strategy: &str,
     ) -> Result<Result<Option<String>, Stopped>, StoreError> {
-        let ServerGame {
+        let &ServerGame {
             id,
             tg,
             record,
             moves,
             token,
             stop,
-        } = *game;
+        } = game;
         let stored_total: u64 = moves.iter().map(|m| m.applied).sum();
         let mut seq = moves.len() as u64;
-        let game_spec = GameSpec {
-            adversary: record.adversary.clone(),
-            params: record.params.clone(),
-            seed: record.seed,
-            max_steps: record.max_steps,
-        };
+        let game_spec = record.spec();
         // The strategy plays a private copy of the game; what it does is sent to the real one
         // in batches. Moves already stored are replayed on the copy only.
         let (mut scratch, params) = match Game::create(&game_spec) {
@@ -343,14 +333,14 @@ impl Tournaments {
         spec: &TournamentSpec,
         url: &str,
     ) -> Result<Result<Option<String>, Stopped>, StoreError> {
-        let ServerGame {
+        let &ServerGame {
             id,
             tg,
             record,
             moves,
             token,
             stop,
-        } = *game;
+        } = game;
         let (replay, mut observation) = replayed(record, moves)?;
         if replay.status() != GameStatus::Running {
             return Ok(Ok(None));
