@@ -71,14 +71,19 @@ impl GridAdversary for AnyGridAdversary {
         each_variant!(self, a => GridAdversary::free_around(a, center, unrevealed))
     }
 
+    /// The map alone: one test of the variant on every move. An `Other` adversary that
+    /// tracks its reveals is asked through `is_free` instead, which every adversary answers.
     #[inline]
     fn tracks_reveals(&self) -> bool {
-        each_variant!(self, a => GridAdversary::tracks_reveals(a))
+        matches!(self, AnyGridAdversary::Map(_))
     }
 
     #[inline]
     fn entered(&mut self, dir: Dir, cell: Cell, known: &Knowledge) -> (u8, u8) {
-        each_variant!(self, a => GridAdversary::entered(a, dir, cell, known))
+        match self {
+            AnyGridAdversary::Map(m) => m.entered(dir, cell, known),
+            _ => unreachable!("only the map tracks its reveals"),
+        }
     }
 
     fn bounds(&self) -> Option<(Cell, Cell)> {
