@@ -439,13 +439,7 @@ impl GridAdversary for Corridor {
     /// Its answers do not depend on the reveals of the same call: all four at once.
     #[inline]
     fn free_around(&mut self, center: Cell, unrevealed: u8) -> Option<u8> {
-        let mut free = 0;
-        for (k, cell) in center.neighbours().into_iter().enumerate() {
-            if unrevealed & (1 << k) != 0 {
-                free |= u8::from(self.free(cell)) << k;
-            }
-        }
-        Some(free)
+        Some(center.neighbours_where(unrevealed, |cell| self.free(cell)))
     }
 
     fn bound(&self) -> Bound {

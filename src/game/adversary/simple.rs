@@ -201,6 +201,7 @@ impl Simple {
 }
 
 impl GridAdversary for Simple {
+    #[inline]
     fn after_step(&mut self, state: &RobotState, decisions: &mut Vec<Decision>) {
         let p = state.position;
         let prev = std::mem::replace(&mut self.last, p);
@@ -245,13 +246,7 @@ impl GridAdversary for Simple {
     /// Its answers do not depend on the reveals of the same call: all four at once.
     #[inline]
     fn free_around(&mut self, center: Cell, unrevealed: u8) -> Option<u8> {
-        let mut free = 0;
-        for (k, cell) in center.neighbours().into_iter().enumerate() {
-            if unrevealed & (1 << k) != 0 {
-                free |= u8::from(self.free(cell)) << k;
-            }
-        }
-        Some(free)
+        Some(center.neighbours_where(unrevealed, |cell| self.free(cell)))
     }
 
     fn bound(&self) -> Bound {

@@ -45,6 +45,20 @@ impl Cell {
         ]
     }
 
+    /// The neighbours in `mask` (bits N, E, S, W, as [`neighbours`](Cell::neighbours) orders
+    /// them) for which `free` holds, as the same bits: an adversary's answer for several
+    /// reveals at once.
+    #[inline]
+    pub fn neighbours_where(self, mask: u8, mut free: impl FnMut(Cell) -> bool) -> u8 {
+        let mut bits = 0;
+        for (k, cell) in self.neighbours().into_iter().enumerate() {
+            if mask & (1 << k) != 0 {
+                bits |= u8::from(free(cell)) << k;
+            }
+        }
+        bits
+    }
+
     /// Manhattan distance (a lower bound on the walking distance in any polygon).
     pub fn manhattan(self, other: Cell) -> u32 {
         self.x.abs_diff(other.x) + self.y.abs_diff(other.y)

@@ -398,13 +398,20 @@ impl<A: GridAdversary> GridGame<A> {
 
     /// Reveals the neighbours of the robot in `unrevealed` (bits N, E, S, W), asking the
     /// adversary in that order, and lists them for the observation.
+    #[inline]
     fn reveal_around(&mut self, unrevealed: u8) {
         let center = self.state.position;
-        if let Some(free) = self.adversary.free_around(center, unrevealed) {
-            self.record_reveals(unrevealed, free);
-            return;
+        match self.adversary.free_around(center, unrevealed) {
+            Some(free) => self.record_reveals(unrevealed, free),
+            None => self.reveal_one_at_a_time(unrevealed),
         }
-        // The adversary may look at the reveals made so far: one at a time.
+    }
+
+    /// [`reveal_around`](GridGame::reveal_around) for an adversary that may look at the
+    /// reveals made so far: one neighbour at a time, each recorded before the next question.
+    #[inline(never)]
+    fn reveal_one_at_a_time(&mut self, unrevealed: u8) {
+        let center = self.state.position;
         for (k, cell) in center.neighbours().into_iter().enumerate() {
             if unrevealed & (1 << k) != 0 {
                 let free = self.adversary.is_free(cell, &self.state);
