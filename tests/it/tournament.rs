@@ -368,6 +368,27 @@ pub(crate) struct DfsHook {
     asked: HashMap<(String, u64), u32>,
 }
 
+impl DfsHook {
+    /// The DFS answer for `req`'s game and `seq`: computed once, the same again after.
+    fn answer(&mut self, req: &Value) -> Value {
+        let key = (
+            req["game"].as_str().unwrap().to_string(),
+            req["seq"].as_u64().unwrap(),
+        );
+        if let Some(m) = self.answers.get(&key) {
+            return m.clone();
+        }
+        let strategy = self.strategies.entry(key.0.clone()).or_insert_with(|| {
+            let mut s = strategy_for("dfs", req["adversary"].as_str().unwrap(), None).unwrap();
+            s.start(req).unwrap();
+            s
+        });
+        let m = strategy.moves(&req["observation"]).expect("DFS has a move");
+        self.answers.insert(key, m.clone());
+        m
+    }
+}
+
 pub(crate) type SharedHook = Arc<Mutex<DfsHook>>;
 
 /// Fails the first request for every seq = 1 (mod 3) with a 500, and answers the first
@@ -383,20 +404,7 @@ pub(crate) async fn flaky_dfs(State(hook): State<SharedHook>, Json(req): Json<Va
             *n += 1;
             *n
         };
-        let moves = match h.answers.get(&(game.clone(), seq)) {
-            Some(m) => m.clone(),
-            None => {
-                let strategy = h.strategies.entry(game.clone()).or_insert_with(|| {
-                    let mut s =
-                        strategy_for("dfs", req["adversary"].as_str().unwrap(), None).unwrap();
-                    s.start(&req).unwrap();
-                    s
-                });
-                let m = strategy.moves(&req["observation"]).expect("DFS has a move");
-                h.answers.insert((game.clone(), seq), m.clone());
-                m
-            }
-        };
+        let moves = h.answer(&req);
         (asked, moves)
     };
     if asked == 1 && seq % 3 == 1 {
@@ -956,20 +964,7 @@ async fn hanging_dfs(
             *n += 1;
             *n
         };
-        let moves = match d.answers.get(&(game.clone(), seq)) {
-            Some(m) => m.clone(),
-            None => {
-                let s = d.strategies.entry(game.clone()).or_insert_with(|| {
-                    let mut s =
-                        strategy_for("dfs", req["adversary"].as_str().unwrap(), None).unwrap();
-                    s.start(&req).unwrap();
-                    s
-                });
-                let m = s.moves(&req["observation"]).expect("DFS has a move");
-                d.answers.insert((game.clone(), seq), m.clone());
-                m
-            }
-        };
+        let moves = d.answer(&req);
         let hang = (seq == 5 && asked == 1).then(|| h.hung.take()).flatten();
         (moves, hang)
     };
@@ -1053,27 +1048,12 @@ async fn counting_dfs(
     State(hook): State<Arc<Mutex<CountingHook>>>,
     Json(req): Json<Value>,
 ) -> Response {
-    let game = req["game"].as_str().unwrap().to_string();
     let seq = req["seq"].as_u64().unwrap();
     let moves = {
         let mut h = hook.lock().unwrap();
         h.in_flight += 1;
         h.most_in_flight = h.most_in_flight.max(h.in_flight);
-        let d = &mut h.dfs;
-        match d.answers.get(&(game.clone(), seq)) {
-            Some(m) => m.clone(),
-            None => {
-                let s = d.strategies.entry(game.clone()).or_insert_with(|| {
-                    let mut s =
-                        strategy_for("dfs", req["adversary"].as_str().unwrap(), None).unwrap();
-                    s.start(&req).unwrap();
-                    s
-                });
-                let m = s.moves(&req["observation"]).expect("DFS has a move");
-                d.answers.insert((game.clone(), seq), m.clone());
-                m
-            }
-        }
+        h.dfs.answer(&req)
     };
     tokio::time::sleep(Duration::from_millis(20)).await;
     hook.lock().unwrap().in_flight -= 1;

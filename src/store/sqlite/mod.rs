@@ -362,15 +362,7 @@ impl SqliteStore {
             return Ok(None);
         };
         let game = game_from_row(&row)?;
-        let rows =
-            sqlx::query("SELECT seq, moves, applied FROM moves WHERE game_id = ? ORDER BY seq")
-                .bind(id)
-                .fetch_all(&self.pool)
-                .await?;
-        let moves = rows
-            .iter()
-            .map(|r| move_from_row(id, r))
-            .collect::<Result<Vec<_>, StoreError>>()?;
+        let moves = self.moves_from(id, 0).await?;
         Ok(Some((game, moves)))
     }
 
