@@ -19,6 +19,8 @@ fn main() {
         ("grid/simple-7-6@1", json!({"blocks": 1})),
         ("grid/simple-7-6@1", json!({"blocks": 8})),
         ("grid/simple-7-6@1", json!({"blocks": 64})),
+        ("grid/simple-search@2", json!({"blocks": 1})),
+        ("grid/simple-search@2", json!({"blocks": 8})),
     ];
     for (id, params) in cases {
         let strategies: [(&str, Box<dyn GridStrategy>); 2] = [

@@ -7,6 +7,7 @@
 pub mod certify;
 pub mod client;
 pub mod game;
+pub mod house;
 pub mod http;
 pub mod live;
 pub mod metrics;

@@ -62,6 +62,15 @@ enum Command {
         #[arg(long = "param", value_name = "KEY=VALUE")]
         params: Vec<String>,
     },
+    /// Check a decision table file (text or compact, as `search-adversary --out` writes it)
+    /// over every robot walk, as `certify` does for the checked-in tables.
+    CertifyTable {
+        /// The table file.
+        file: std::path::PathBuf,
+        /// Once it passes, write its compact form here (the form the repository keeps).
+        #[arg(long, value_name = "OUT")]
+        compact: Option<std::path::PathBuf>,
+    },
     /// Decide by exact search whether an adversary confined to a box certifies a ratio in the
     /// block game of simple polygons, and write its strategy as a decision table.
     SearchAdversary(lowerbound::search_cli::SearchArgs),
@@ -131,6 +140,9 @@ fn main() -> ExitCode {
             }
         }
         Command::Certify { adversary, params } => lowerbound::certify::cli(&adversary, &params),
+        Command::CertifyTable { file, compact } => {
+            lowerbound::certify::table_cli(&file, compact.as_deref())
+        }
         Command::SearchAdversary(args) => lowerbound::search_cli::run(&args),
         command => {
             let runtime = match tokio::runtime::Runtime::new() {
@@ -189,7 +201,10 @@ async fn run_async(command: Command) -> ExitCode {
             render(&picture, &server, &out, png, scale).await
         }
         Command::Tournament { command } => lowerbound::client::tournament::run(&command).await,
-        Command::Openapi { .. } | Command::Certify { .. } | Command::SearchAdversary(_) => {
+        Command::Openapi { .. }
+        | Command::Certify { .. }
+        | Command::CertifyTable { .. }
+        | Command::SearchAdversary(_) => {
             unreachable!("handled without a runtime")
         }
     }

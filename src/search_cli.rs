@@ -27,7 +27,8 @@ pub struct SearchArgs {
     /// the search needs; at the bound, entries are replaced.
     #[arg(long, value_name = "M", default_value_t = 1024)]
     pub memory_mb: usize,
-    /// Write the adversary's winning strategy as a decision table (when the adversary wins).
+    /// Write the adversary's winning strategy as a decision table (when the adversary wins):
+    /// the text form, or the compact binary form when FILE ends in `.lbt`.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Seconds between progress lines on standard error.
@@ -357,7 +358,7 @@ pub fn run(args: &SearchArgs) -> ExitCode {
         eprintln!("lowerbound search-adversary: internal error: no strategy for a won game");
         return ExitCode::FAILURE;
     };
-    let commits = table.decisions.values().filter(|a| a.commit).count();
+    let commits = table.decisions.iter().filter(|(_, a)| a.commit).count();
     let comments = vec![
         format!(
             "Written by `lowerbound search-adversary --box {rows}x{cols} --ratio {num}/{den}{}`.",
@@ -369,12 +370,18 @@ pub fn run(args: &SearchArgs) -> ExitCode {
         ),
         "Format: src/game/adversary/simple/decisions.rs.".into(),
     ];
-    match std::fs::write(out, table.to_text(&comments)) {
+    let bytes = if out.extension().is_some_and(|e| e == "lbt") {
+        table.to_binary()
+    } else {
+        table.to_text(&comments).into_bytes()
+    };
+    match std::fs::write(out, &bytes) {
         Ok(()) => {
             println!(
-                "table: {} decisions, {commits} commits -> {}",
+                "table: {} decisions, {commits} commits -> {} ({} bytes)",
                 table.decisions.len(),
-                out.display()
+                out.display(),
+                bytes.len()
             );
             ExitCode::SUCCESS
         }

@@ -46,6 +46,14 @@ pub struct CreateGame {
     /// ends by its own rules and refuses it.
     #[serde(default, deserialize_with = "crate::game::whole::opt_u64")]
     pub max_steps: Option<u64>,
+    /// A bundled strategy the server plays the game with itself (grid: `dfs`, `smartdfs`,
+    /// `cellexplore`, `greedy`, `random`; line: `doubling`, `aware`, `optimal`, ...; rays:
+    /// `cyclic`). The reply then has no token: nobody else moves in a house game.
+    pub house: Option<String>,
+    /// Milliseconds between the house strategy's moves (0 to 10 000, default 0: as fast as
+    /// the server goes). Only with `house`.
+    #[serde(default, deserialize_with = "crate::game::whole::opt_u64")]
+    pub pace_ms: Option<u64>,
 }
 
 /// `POST /v1/games/{id}/moves` body.
@@ -92,6 +100,36 @@ async fn create_game(
             "`player` must not contain U+0000".to_string(),
         ));
     }
+    if req.pace_ms.is_some() && req.house.is_none() {
+        return Err(ApiError::Validation(
+            "`pace_ms` goes with `house`: it is the pace of the server's own strategy".into(),
+        ));
+    }
+    // A house game's seed is fixed here, so that the strategy's private copy of the game is
+    // the game itself.
+    let seed = match &req.house {
+        Some(_) => Some(req.seed.unwrap_or_else(|| rand::random::<u64>() >> 11)),
+        None => req.seed,
+    };
+    let house = match &req.house {
+        None => None,
+        Some(name) => {
+            let spec = crate::game::engine::GameSpec {
+                adversary: req.adversary.clone(),
+                params: req.params.clone(),
+                seed: seed.unwrap_or_default(),
+                max_steps: req.max_steps,
+            };
+            match crate::game::engine::Game::create(&spec) {
+                // Unknown adversaries and bad parameters get their own problems below.
+                Err(_) => None,
+                Ok(_) => Some(
+                    crate::house::HousePlayer::new(name, &spec, req.pace_ms.unwrap_or(0))
+                        .map_err(|e| ApiError::Validation(format!("`house`: {e}")))?,
+                ),
+            }
+        }
+    };
     let slot = state
         .live
         .claim_slot(super::limits::client_ip(&extensions))
@@ -102,7 +140,7 @@ async fn create_game(
             slot,
             req.adversary,
             req.params,
-            req.seed,
+            seed,
             req.max_steps,
             req.player,
         )
@@ -115,11 +153,24 @@ async fn create_game(
             CreateError::Store(e) => ApiError::from(e),
         })?;
     let location = format!("/v1/games/{}", created.id);
-    let body = json!({
+    let mut body = json!({
         "id": created.id, "token": created.token, "adversary": created.adversary,
         "params": created.params, "status": created.status.as_str(), "seq": 0,
         "observation": created.observation,
     });
+    if let Some(player) = house {
+        body.as_object_mut().map(|b| b.remove("token"));
+        body["house"] = json!({
+            "strategy": req.house, "pace_ms": req.pace_ms.unwrap_or(0),
+        });
+        player.spawn(
+            state.live.clone(),
+            created.id.clone(),
+            created.token,
+            &state.sockets,
+            state.shutdown.clone(),
+        );
+    }
     let mut response = (StatusCode::CREATED, axum::Json(body)).into_response();
     if let Ok(v) = HeaderValue::from_str(&location) {
         response.headers_mut().insert(header::LOCATION, v);

@@ -30,7 +30,12 @@ async fn discovery_lists_every_adversary_with_an_exact_bound() {
             "{a}"
         );
     }
-    let corridor = &body["adversaries"][1];
+    let corridor = body["adversaries"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["id"] == "grid/corridor-2@1")
+        .unwrap();
     assert_eq!(corridor["bound"]["value"], "2");
     assert_eq!(corridor["defaults"], json!({"q": 64}));
     app.stop().await;

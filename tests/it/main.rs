@@ -18,6 +18,7 @@ mod corridor;
 mod crash;
 mod faults;
 mod fuzz;
+mod house;
 mod instances;
 mod limits;
 mod line_http;

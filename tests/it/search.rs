@@ -126,18 +126,98 @@ fn the_4x5_strategy_passes_the_walk_check_at_exactly_9_8() {
     assert!(!check_table(&stronger).violations.is_empty());
     // ... and a table missing a reachable decision is caught.
     let mut holed = table.clone();
-    let key = *holed
+    let key = holed
         .decisions
         .iter()
         .find(|(_, a)| a.commit)
         .map(|(k, _)| k)
         .unwrap();
-    holed.decisions.remove(&key);
+    holed.decisions.retain(|k, _| k != key);
     assert!(check_table(&holed).missing > 0);
     // No strategy when the robot wins.
     let (win, solver) = solve(4, 5, 8, 7, true);
     assert!(!win);
     assert!(solver.strategy().is_none());
+}
+
+/// The fewest steps to finish every final polygon of `t`, by the plain single-step breadth
+/// first enumeration of (F, V, position, committed) the level-by-level checker replaced:
+/// slow and memory-hungry, but it shares no code with it.
+fn single_step_finishes(t: &DecisionTable) -> std::collections::BTreeMap<u64, u32> {
+    use std::collections::{BTreeMap, HashMap, VecDeque};
+    let nb: Vec<u64> = (0..t.rows * t.cols).map(|i| t.neighbours(i)).collect();
+    let known_of = |v: u64| {
+        (0..64)
+            .filter(|i| v >> i & 1 == 1)
+            .fold(v, |k, i| k | nb[i])
+    };
+    let start = (t.initial_free(), 1u64, 0u32, false);
+    let mut dist = HashMap::from([(start, 0u32)]);
+    let mut queue = VecDeque::from([start]);
+    let mut finishes = BTreeMap::new();
+    while let Some(st) = queue.pop_front() {
+        let s = dist[&st];
+        let (free, visited, pos, committed) = st;
+        if free & !visited == 0 && pos == 0 {
+            finishes.entry(free).or_insert(s);
+        }
+        for j in (0..64).filter(|&j| (nb[pos as usize] & free) >> j & 1 == 1) {
+            if st == start && j != 1 {
+                continue;
+            }
+            let next = if visited >> j & 1 == 1 || committed {
+                (free, visited | 1 << j, j, committed)
+            } else {
+                let a = t.get(free, visited | 1 << j, j).expect("a complete table");
+                assert_eq!(a.reveal & known_of(visited), 0);
+                (free | a.reveal, visited | 1 << j, j, a.commit)
+            };
+            dist.entry(next).or_insert_with(|| {
+                queue.push_back(next);
+                s + 1
+            });
+        }
+    }
+    finishes
+}
+
+#[test]
+fn the_level_by_level_check_agrees_with_single_steps_and_prunes_only_above_the_claim() {
+    let (_, solver) = solve(4, 5, 9, 8, true);
+    let table = solver.strategy().expect("the adversary wins");
+    let finishes = single_step_finishes(&table);
+    let check = check_table(&table);
+    assert_eq!(check.polygons, finishes.len() as u64);
+    let opt = |free: u64| {
+        let cells = (0..20)
+            .filter(|i| free >> i & 1 == 1)
+            .map(|i| lowerbound::game::grid::Cell::new(i % 5, -(i / 5)));
+        let p = lowerbound::game::grid::Polygon::new(cells);
+        let tour = lowerbound::game::offline::exact_tour(
+            &p,
+            lowerbound::game::grid::Cell::ORIGIN,
+            lowerbound::game::offline::SearchLimit::default(),
+        );
+        tour.unwrap().len() as u64
+    };
+    let minimum = finishes
+        .iter()
+        .map(|(&free, &steps)| Ratio::of_counts(u64::from(steps), opt(free)))
+        .min()
+        .unwrap();
+    assert_eq!(check.minimum, Some(minimum.clone()));
+    assert_eq!(minimum, Ratio::new(9, 8));
+    assert!(check.pruned > 0, "{check:?}");
+    // Against a claim above the minimum, every polygon that breaks it is found: pruning
+    // drops only walks that finish strictly above the claim.
+    let mut stronger = table.clone();
+    (stronger.num, stronger.den) = (8, 7);
+    let violators = finishes
+        .iter()
+        .filter(|&(&free, &steps)| 8 * opt(free) > 7 * u64::from(steps))
+        .count();
+    assert_eq!(check_table(&stronger).violations.len(), violators);
+    assert!(violators > 0);
 }
 
 #[test]
@@ -184,7 +264,16 @@ fn the_checked_in_table_certifies_9_8_and_the_registry_says_so() {
 }
 
 fn play(params: serde_json::Value, name: &str, strategy: &mut dyn GridStrategy) -> GridResult {
-    let setup = grid_setup("grid/simple-search@1", &params).unwrap();
+    play_against("grid/simple-search@1", params, name, strategy)
+}
+
+fn play_against(
+    id: &str,
+    params: serde_json::Value,
+    name: &str,
+    strategy: &mut dyn GridStrategy,
+) -> GridResult {
+    let setup = grid_setup(id, &params).unwrap();
     let mut game = GridGame::new(setup.adversary, setup.default_max_steps);
     assert_eq!(
         play_grid(&mut game, strategy),
@@ -243,6 +332,46 @@ fn every_game_against_the_table_ends_at_9_8_or_more() {
     }
     // The staircase does chain (most walks do not stand on the exit before the commit).
     assert!(chained > 10, "{chained}");
+}
+
+#[test]
+fn every_game_against_the_4x8_table_ends_at_17_15_or_more_with_an_exact_opt() {
+    let info = adversary::find("grid/simple-search@2").unwrap();
+    assert_eq!(info.bound.value, "17/15");
+    assert!(info.bound.claimed.is_none());
+    assert_eq!(info.defaults, json!({"tree": "4x8-17-15", "blocks": 8}));
+    assert!(
+        adversary::find("grid/simple-7-6@1")
+            .unwrap()
+            .summary
+            .contains("grid/simple-search@2 (17/15)")
+    );
+    let (mut chained, mut tight) = (0, 0);
+    for blocks in [1u64, 4] {
+        for (name, mut s) in strategies() {
+            let r = play_against(
+                "grid/simple-search@2",
+                json!({ "blocks": blocks }),
+                &name,
+                s.as_mut(),
+            );
+            let ratio = r.ratio.clone().unwrap();
+            assert!(r.opt.exact, "{name}, {blocks} blocks: {:?}", r.opt);
+            assert!(
+                ratio >= Ratio::new(17, 15),
+                "{name}, {blocks} blocks: {ratio}"
+            );
+            tight += usize::from(ratio == Ratio::new(17, 15));
+            assert_eq!(r.polygon.holes, 0, "{name}");
+            assert!(!r.decisions.is_empty() && r.decisions.len() as u64 <= blocks);
+            chained += usize::from(r.decisions.len() > 1);
+        }
+    }
+    assert!(chained > 5, "{chained}");
+    eprintln!("{chained} chained, {tight} at exactly 17/15");
+    // `@1` does not take the new table: its games keep their rules.
+    let e = grid_setup("grid/simple-search@1", &json!({"tree": "4x8-17-15"})).unwrap_err();
+    assert!(e.to_string().contains("`tree` takes \"4x5-9-8\""), "{e}");
 }
 
 #[test]
@@ -393,5 +522,74 @@ fn the_command_answers_writes_a_table_and_rejects_bad_input() {
         assert!(!o.status.success(), "{args:?}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+/// A run stopped by its time limit keeps its progress, and the same command continues it to
+/// the answer an uninterrupted run gives; a checkpoint of another question is refused.
+#[test]
+fn a_run_stopped_by_its_time_limit_continues_from_its_checkpoint() {
+    let bin = env!("CARGO_BIN_EXE_lowerbound");
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = dir.path().join("5x5.checkpoint");
+    let run = |ratio: &str| {
+        Command::new(bin)
+            .args(["search-adversary", "--box", "5x5", "--ratio", ratio])
+            .args(["--threads", "1", "--time-limit", "1", "--checkpoint"])
+            .arg(&checkpoint)
+            .output()
+            .unwrap()
+    };
+    // 5 x 5 at 8/7 takes about 870 000 robot nodes, some seconds on one core: one second
+    // leaves it undecided.
+    let first = run("8/7");
+    let stdout = String::from_utf8_lossy(&first.stdout);
+    assert_eq!(first.status.code(), Some(3), "{stdout}");
+    assert!(
+        stdout.contains("undecided after 1 s (time limit)"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("progress kept in"), "{stdout}");
+    assert!(checkpoint.metadata().unwrap().len() > 0);
+    let other = run("9/8");
+    assert_eq!(other.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&other.stderr);
+    assert!(
+        err.contains("the checkpoint is of box 5x5 ratio 8/7")
+            && err.contains("not of box 5x5 ratio 9/8"),
+        "{err}"
+    );
+    let mut answer = run("8/7");
+    // On a slow machine a second run may be cut off too; each continues where the last
+    // stopped, so a few runs always finish.
+    for _ in 0..20 {
+        if answer.status.code() != Some(3) {
+            break;
+        }
+        answer = run("8/7");
+    }
+    let stdout = String::from_utf8_lossy(&answer.stdout);
+    assert_eq!(answer.status.code(), Some(0), "{stdout}");
+    assert!(
+        stdout.starts_with("box 5x5 ratio 8/7 exit required: robot wins\n"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("with the earlier runs"), "{stdout}");
+}
+
+/// Discovery lists each table's bound without reading the table: the declared box and claim
+/// must be the header's.
+#[test]
+fn every_checked_in_table_declares_its_own_header() {
+    use lowerbound::game::adversary::simple::table::TABLES;
+    for named in &TABLES {
+        let t = named.table();
+        assert_eq!(named.box_size, (t.rows, t.cols), "{}", named.name);
+        assert_eq!(named.claim, (t.num, t.den), "{}", named.name);
+        assert!(
+            t.need_exit,
+            "{}: a chained block needs its exit",
+            named.name
+        );
     }
 }

@@ -51,6 +51,16 @@ fn measured_engine_simple(game: &mut GridGame<AnyGridAdversary>, walk: &[Dir]) {
     }
 }
 
+/// The engine alone on `grid/simple-search@2`'s 4 x 8 table (4096 blocks), SmartDFS's walk
+/// replayed: a hash lookup of the robot's knowledge per entered cell.
+#[inline(never)]
+fn measured_engine_search(game: &mut GridGame<AnyGridAdversary>, walk: &[Dir]) {
+    for &d in walk {
+        game.step(d).unwrap();
+        game.clear_revealed();
+    }
+}
+
 /// What a single-move request costs lowerbound's own code (no network, no store): parse
 /// the `moves` string, apply it, and serialise the observation straight from the reveal list
 /// (as the server's reply does, `lowerbound::live::write_observation`).
@@ -101,6 +111,16 @@ fn main() {
         measured_engine_simple(&mut game, black_box(&simple_walk));
         assert_eq!(game.status(), GridStatus::Finished);
         println!("engine_simple {}", simple_walk.len());
+    }
+
+    if wanted("engine_search") {
+        let blocks = json!({"blocks": 4096});
+        let search_walk = walk_of("grid/simple-search@2", &blocks, &mut SmartDfs::new());
+        let setup = grid_setup("grid/simple-search@2", &blocks).unwrap();
+        let mut game = GridGame::new(setup.adversary, u64::MAX);
+        measured_engine_search(&mut game, black_box(&search_walk));
+        assert_eq!(game.status(), GridStatus::Finished);
+        println!("engine_search {}", search_walk.len());
     }
 
     if wanted("request_path") {

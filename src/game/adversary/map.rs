@@ -158,6 +158,26 @@ impl GridMap {
         GridMap::parse_movingai(text)
     }
 
+    /// The map of a polygon: its bounding box with a frame of blocked cells, and the
+    /// position of `start` in it as (column, row).
+    pub fn from_polygon(p: &Polygon, start: Cell) -> (GridMap, (usize, usize)) {
+        let (lo, hi) = p.bounds().unwrap_or((start, start));
+        let (width, height) = ((hi.x - lo.x + 3) as usize, (hi.y - lo.y + 3) as usize);
+        let at = |c: Cell| ((c.x - lo.x + 1) as usize, (hi.y - c.y + 1) as usize);
+        let mut free = vec![false; width * height];
+        for c in p.cells() {
+            let (col, row) = at(c);
+            free[row * width + col] = true;
+        }
+        let map = GridMap {
+            width,
+            height,
+            free,
+            marked_start: None,
+        };
+        (map, at(start))
+    }
+
     /// Whether (column, row) is inside the map and free; the border counts as blocked.
     pub fn is_free_at(&self, col: i64, row: i64) -> bool {
         if col < 0 || row < 0 || col >= self.width as i64 || row >= self.height as i64 {

@@ -5,6 +5,7 @@
 
 pub mod corridor;
 pub mod map;
+pub mod random;
 pub mod simple;
 
 use crate::game::grid::{Cell, Decision, Dir, GridAdversary, Knowledge, Polygon, RobotState};
@@ -112,9 +113,11 @@ pub fn registry() -> &'static [AdversaryInfo] {
     REGISTRY.get_or_init(|| {
         vec![
             map_info(),
+            random::random_info(),
             corridor_info(),
             simple_info(),
-            simple::table::search_info(),
+            simple::table::search_info(&simple::table::VERSIONS[0]),
+            simple::table::search_info(&simple::table::VERSIONS[1]),
             crate::game::line::door_info(),
             crate::game::line::star_info(),
         ]
@@ -131,10 +134,13 @@ pub fn grid_setup(id: &str, params: &Value) -> Result<GridSetup, SetupError> {
     let params = as_object(params)?;
     match id {
         MAP_ID => map_setup(params),
+        random::RANDOM_ID => random::random_setup(params),
         corridor::CORRIDOR_ID => corridor_setup(params),
         simple::SIMPLE_ID => simple_setup(params),
-        simple::table::SEARCH_ID => simple::table::search_setup(params),
-        _ => Err(SetupError::UnknownAdversary(id.to_string())),
+        _ => match simple::table::version(id) {
+            Some(v) => simple::table::search_setup(v, params),
+            None => Err(SetupError::UnknownAdversary(id.to_string())),
+        },
     }
 }
 
@@ -324,7 +330,9 @@ fn simple_info() -> AdversaryInfo {
         summary: "A staircase of small blocks chained at cut cells; in each block the polygon \
                   is decided by your first few moves there (a first move south mirrors the \
                   block). Certified: every strategy needs at least 9/8 OPT. The thesis \
-                  (Theorem 2.3) claims 7/6 with a block that could not be reconstructed.",
+                  (Theorem 2.3) claims 7/6 with a block that could not be reconstructed; \
+                  the strongest certified simple-polygon adversary here is \
+                  grid/simple-search@2 (17/15).",
         params: json!({
             "type": "object",
             "additionalProperties": false,

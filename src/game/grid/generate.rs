@@ -50,7 +50,7 @@ pub fn random_simple_polygon(cells: usize, seed: u64) -> Polygon {
             let i = rng.random_range(0..frontier.len());
             frontier.swap_remove(i)
         };
-        if set.contains(&candidate) || !keeps_simple(&set, candidate) {
+        if set.contains(&candidate) || !keeps_simple(|c| set.contains(c), candidate) {
             continue;
         }
         if !candidate.neighbours().iter().any(|n| set.contains(n)) {
@@ -78,9 +78,11 @@ pub fn default_start(p: &Polygon) -> Cell {
         .expect("a non-empty polygon")
 }
 
-/// Whether adding `c` to `set` keeps the blocked cells around `c` one 8-connected piece.
-fn keeps_simple(set: &CellSet, c: Cell) -> bool {
-    let blocked = RING.map(|(dx, dy)| !set.contains(&Cell::new(c.x + dx, c.y + dy)));
+/// Whether adding `c` to the cells for which `contains` holds keeps the blocked cells around
+/// `c` one 8-connected piece (`grid/random@1` grows its polygons with it too: changing it
+/// changes that id's polygons).
+pub(crate) fn keeps_simple(contains: impl Fn(&Cell) -> bool, c: Cell) -> bool {
+    let blocked = RING.map(|(dx, dy)| !contains(&Cell::new(c.x + dx, c.y + dy)));
     // Components of the blocked ring cells: consecutive ring cells touch, and so do two
     // edge neighbours around a corner (N and E touch diagonally even if NE is free).
     let mut comp = [usize::MAX; 8];

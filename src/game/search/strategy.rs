@@ -10,7 +10,7 @@
 
 use super::Solver;
 use super::board::{Mask, bit};
-use crate::game::adversary::simple::decisions::{Answer, DecisionTable};
+use crate::game::adversary::simple::decisions::{Answer, DecisionTable, Decisions};
 use rustc_hash::FxHashMap;
 
 impl Solver {
@@ -70,7 +70,8 @@ impl Solver {
             num: self.problem.num,
             den: self.problem.den,
             need_exit: self.problem.need_exit,
-            decisions,
+            decisions: Decisions::build(b.cols, decisions.into_iter().collect())
+                .expect("one decision per knowledge state"),
         })
     }
 }

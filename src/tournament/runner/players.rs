@@ -3,26 +3,7 @@
 //! its claim while it plays, and records how the game ended.
 
 use super::*;
-
-/// Appends one strategy output to a batch of moves (grid strings concatenate, command lists
-/// extend).
-fn merge(batch: Option<Value>, moves: Value) -> Value {
-    match (batch, moves) {
-        (None, m) => m,
-        (Some(Value::String(mut a)), Value::String(b)) => {
-            a.push_str(&b);
-            Value::String(a)
-        }
-        (Some(Value::Array(mut a)), Value::Array(b)) => {
-            a.extend(b);
-            Value::Array(a)
-        }
-        (Some(a), b) => {
-            // Not expected from the reference strategies: keep both as a list.
-            json!([a, b])
-        }
-    }
-}
+use crate::house::merge;
 
 /// The game of `record` replayed through `moves`, and the observation of everything seen so
 /// far (the observations in between are not taken, so they add up).

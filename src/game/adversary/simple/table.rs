@@ -1,6 +1,7 @@
-//! `grid/simple-search@1`: the chained-block construction of `grid/simple-7-6@1` playing a
-//! [`DecisionTable`] found by the exact block-game search (`lowerbound search-adversary`)
-//! instead of a scripted path.
+//! `grid/simple-search@1` and `@2`: the chained-block construction of `grid/simple-7-6@1`
+//! playing a [`DecisionTable`] found by the exact block-game search (`lowerbound
+//! search-adversary`) instead of a scripted path. `@2` plays the 4 x 8 table at 17/15 by
+//! default; `@1` keeps the 4 x 5 table at 9/8 it was published with, for its stored games.
 //!
 //! Each block is decided by the table: when the robot enters an unvisited cell of the open
 //! block, its knowledge (known-free cells, visited cells, the entered cell, in the block's
@@ -17,40 +18,96 @@ use crate::game::grid::{Cell, CellSet, Decision, GridAdversary, RobotState};
 use crate::game::search::board::Board;
 use std::sync::OnceLock;
 
-/// The adversary id.
+/// The first id: the 4 x 5 table at 9/8.
 pub const SEARCH_ID: &str = "grid/simple-search@1";
 
-/// A checked-in table: its name, its text.
+/// The second id: the 4 x 8 table at 17/15 by default.
+pub const SEARCH_ID_2: &str = "grid/simple-search@2";
+
+/// A checked-in table: its name, its bytes (the text or the compact form).
 pub struct NamedTable {
     /// The name the `tree` parameter takes.
     pub name: &'static str,
     /// What it is.
     pub title: &'static str,
-    text: &'static str,
+    /// Its box (rows, columns), as its header says (a test checks).
+    pub box_size: (u32, u32),
+    /// The ratio it claims (numerator, denominator), as its header says (a test checks).
+    pub claim: (u32, u32),
+    bytes: &'static [u8],
     parsed: OnceLock<DecisionTable>,
 }
 
 impl NamedTable {
-    /// The parsed table.
+    /// The parsed table (read once, on first use).
     pub fn table(&self) -> &DecisionTable {
         self.parsed.get_or_init(|| {
-            DecisionTable::parse(self.text).unwrap_or_else(|e| {
+            DecisionTable::read(self.bytes).unwrap_or_else(|e| {
                 panic!("the checked-in table {} does not parse: {e}", self.name)
             })
         })
     }
+
+    /// Its bound, known without reading the table (discovery lists it at start).
+    pub fn bound(&self) -> Bound {
+        bound_of(self.box_size, self.claim)
+    }
+
+    /// The size of its checked-in form, in bytes.
+    pub fn stored_bytes(&self) -> usize {
+        self.bytes.len()
+    }
 }
 
 /// The checked-in tables.
-pub static TABLES: [NamedTable; 1] = [NamedTable {
-    name: "4x5-9-8",
-    title: "the 4 x 5 box at 9/8 (the exact value of that box)",
-    text: include_str!("search-4x5-9-8.txt"),
-    parsed: OnceLock::new(),
-}];
+pub static TABLES: [NamedTable; 2] = [
+    NamedTable {
+        name: "4x5-9-8",
+        title: "the 4 x 5 box at 9/8 (the exact value of that box)",
+        box_size: (4, 5),
+        claim: (9, 8),
+        bytes: include_bytes!("search-4x5-9-8.txt"),
+        parsed: OnceLock::new(),
+    },
+    NamedTable {
+        name: "4x8-17-15",
+        title: "the 4 x 8 box at 17/15 (the exact value of that box)",
+        box_size: (4, 8),
+        claim: (17, 15),
+        bytes: include_bytes!("search-4x8-17-15.lbt"),
+        parsed: OnceLock::new(),
+    },
+];
 
-/// The default table.
-pub const DEFAULT_TABLE: &str = "4x5-9-8";
+/// One published version of the adversary: its id, default table and the tables it takes.
+#[derive(Clone, Copy, Debug)]
+pub struct SearchVersion {
+    /// The adversary id.
+    pub id: &'static str,
+    /// The table played when the game names none.
+    pub default_table: &'static str,
+    /// The tables its `tree` parameter takes.
+    pub tables: &'static [&'static str],
+}
+
+/// The published versions, oldest first.
+pub const VERSIONS: [SearchVersion; 2] = [
+    SearchVersion {
+        id: SEARCH_ID,
+        default_table: "4x5-9-8",
+        tables: &["4x5-9-8"],
+    },
+    SearchVersion {
+        id: SEARCH_ID_2,
+        default_table: "4x8-17-15",
+        tables: &["4x8-17-15", "4x5-9-8"],
+    },
+];
+
+/// The version with id `id`.
+pub fn version(id: &str) -> Option<&'static SearchVersion> {
+    VERSIONS.iter().find(|v| v.id == id)
+}
 
 /// The table named `name`.
 pub fn table(name: &str) -> Option<&'static NamedTable> {
@@ -59,12 +116,16 @@ pub fn table(name: &str) -> Option<&'static NamedTable> {
 
 /// The bound of a table: its claimed ratio, which `lowerbound certify` checks.
 pub fn table_bound(t: &DecisionTable) -> Bound {
+    bound_of((t.rows, t.cols), (t.num, t.den))
+}
+
+/// The bound of a table of this box and claim.
+fn bound_of((rows, cols): (u32, u32), (num, den): (u32, u32)) -> Bound {
     Bound::certified(
-        format!("{}/{}", t.num, t.den),
+        format!("{num}/{den}"),
         format!(
-            "exact block-game search in the {} x {} box (lowerbound search-adversary), \
-             every robot walk checked by lowerbound certify",
-            t.rows, t.cols
+            "exact block-game search in the {rows} x {cols} box (lowerbound search-adversary), \
+             every robot walk checked by lowerbound certify"
         ),
     )
 }
@@ -224,46 +285,57 @@ impl GridAdversary for SearchBlocks {
     }
 }
 
-/// How `grid/simple-search@1` presents itself in discovery.
-pub fn search_info() -> crate::game::AdversaryInfo {
+/// How a version of `grid/simple-search` presents itself in discovery.
+pub fn search_info(v: &SearchVersion) -> crate::game::AdversaryInfo {
     use serde_json::json;
-    let names: Vec<&str> = TABLES.iter().map(|t| t.name).collect();
+    let default = table(v.default_table).expect("a version's default table is checked in");
+    let summary = if v.id == SEARCH_ID {
+        "The staircase of grid/simple-7-6@1, each block decided by a table the exact AND-OR \
+         search of the block game wrote (the 4 x 5 box at 9/8): every cell you enter is \
+         answered from what you know, and the block is fixed as soon as that wins. Kept for \
+         its stored games; grid/simple-search@2 is the strongest certified simple-polygon \
+         adversary here (17/15)."
+    } else {
+        "The strongest certified simple-polygon adversary here: the staircase of \
+         grid/simple-7-6@1, each block decided by the table the exact AND-OR search of the \
+         block game wrote for the 4 x 8 box, whose exact value is 17/15. Every cell you enter \
+         is answered from what you know, and the block is fixed as soon as that wins. The \
+         table's ratio is checked over every robot walk by lowerbound certify."
+    };
     crate::game::AdversaryInfo {
-        id: SEARCH_ID,
+        id: v.id,
         family: crate::game::Family::Grid,
-        title: "Chained blocks from the exact block-game search (simple polygons)",
-        summary: "The staircase of grid/simple-7-6@1, each block decided by a table the exact \
-                  AND-OR search of the block game wrote: every cell you enter is answered from \
-                  what you know, and the block is fixed as soon as that wins. The table's \
-                  ratio is checked over every robot walk by lowerbound certify.",
+        title: if v.id == SEARCH_ID {
+            "Chained blocks from the exact block-game search, 4 x 5 (simple polygons)"
+        } else {
+            "Chained blocks from the exact block-game search, 4 x 8 (simple polygons)"
+        },
+        summary,
         params: json!({
             "type": "object",
             "additionalProperties": false,
             "properties": {
-                "tree": {"type": "string", "enum": names,
+                "tree": {"type": "string", "enum": v.tables,
                          "description": "the checked-in decision table"},
                 "blocks": {"type": "integer", "minimum": 1, "maximum": super::MAX_BLOCKS,
                            "description": "the most chained blocks"}
             }
         }),
-        defaults: json!({"tree": DEFAULT_TABLE, "blocks": super::DEFAULT_BLOCKS}),
-        bound: table_bound(
-            table(DEFAULT_TABLE)
-                .expect("the default table is checked in")
-                .table(),
-        ),
+        defaults: json!({"tree": v.default_table, "blocks": super::DEFAULT_BLOCKS}),
+        bound: default.bound(),
     }
 }
 
-/// Sets up `grid/simple-search@1`.
+/// Sets up version `v` of `grid/simple-search`.
 pub fn search_setup(
+    v: &SearchVersion,
     params: &serde_json::Map<String, serde_json::Value>,
 ) -> Result<crate::game::adversary::GridSetup, crate::game::adversary::SetupError> {
     use crate::game::adversary::{SetupError, int_param, reject_unknown_keys};
     use serde_json::{Value, json};
     reject_unknown_keys(params, &["tree", "blocks"])?;
     let name = match params.get("tree") {
-        None => DEFAULT_TABLE,
+        None => v.default_table,
         Some(Value::String(s)) => s.as_str(),
         Some(other) => {
             return Err(SetupError::InvalidParams(format!(
@@ -271,16 +343,22 @@ pub fn search_setup(
             )));
         }
     };
-    let named = table(name).ok_or_else(|| {
-        SetupError::InvalidParams(format!(
-            "there is no table {name:?}; `tree` takes {}",
-            TABLES
-                .iter()
-                .map(|t| format!("{:?}", t.name))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))
-    })?;
+    let named = v
+        .tables
+        .contains(&name)
+        .then(|| table(name))
+        .flatten()
+        .ok_or_else(|| {
+            SetupError::InvalidParams(format!(
+                "there is no table {name:?} for {}; `tree` takes {}",
+                v.id,
+                v.tables
+                    .iter()
+                    .map(|t| format!("{t:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?;
     let blocks = int_param(
         params,
         "blocks",
@@ -293,7 +371,7 @@ pub fn search_setup(
             named.table(),
             blocks,
         ))),
-        params: json!({"tree": name, "blocks": blocks}),
+        params: json!({"tree": named.name, "blocks": blocks}),
         // A block has at most 64 cells; a random walk's budget plus a greedy finish stays far
         // below this.
         default_max_steps: 32 * cells * blocks + 20_000,

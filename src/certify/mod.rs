@@ -17,8 +17,7 @@
 
 use crate::game::Bound;
 use crate::game::adversary::corridor::{Corridor, search::exhaustive_minimum};
-use crate::game::adversary::simple::decisions::DecisionTable;
-use crate::game::adversary::simple::table::SEARCH_ID;
+use crate::game::adversary::simple::table::{SEARCH_ID, SEARCH_ID_2};
 use crate::game::adversary::simple::tree::{
     BlockTree, Local, Shape, Trigger, local_neighbours, to_global, tree_9_8,
 };
@@ -32,6 +31,10 @@ use rand_pcg::Pcg64;
 use serde_json::Value;
 use std::collections::VecDeque;
 use std::fmt;
+
+mod table;
+
+pub use table::{TableCheck, check_and_trim, check_table, table_cli};
 
 /// The walk length the enumeration goes to before a commit (the spec's N).
 pub const WALK_MOVES: usize = 14;
@@ -155,8 +158,8 @@ pub enum CertifyError {
     Setup(#[from] SetupError),
     /// There is no certifier for this adversary.
     #[error(
-        "there is no certifier for {0}; certify takes grid/simple-7-6@1, grid/simple-search@1 \
-         and grid/corridor-2@1"
+        "there is no certifier for {0}; certify takes grid/simple-7-6@1, grid/simple-search@1, \
+         grid/simple-search@2 and grid/corridor-2@1"
     )]
     Unsupported(String),
     /// The parameters are outside what the certifier can check in seconds.
@@ -181,12 +184,12 @@ pub fn certify(id: &str, params: &Value) -> Result<CertifyReport, CertifyError> 
     };
     match id {
         SIMPLE_ID => certify_tree(tree_9_8(), &mut report),
-        SEARCH_ID => {
+        SEARCH_ID | SEARCH_ID_2 => {
             let name = setup.params["tree"]
                 .as_str()
                 .unwrap_or_default()
                 .to_string();
-            certify_search_table(&name, &mut report);
+            table::certify_search_table(&name, &mut report);
         }
         CORRIDOR_ID => {
             let q = setup.params["q"].as_u64().unwrap_or(0);
@@ -248,7 +251,7 @@ fn global_set(cells: &[Local]) -> CellSet {
 }
 
 /// OPT of a block, exactly (blocks are far below the exact search's 64 cells).
-fn block_opt(p: &Polygon, start: Cell) -> Option<u64> {
+pub(crate) fn block_opt(p: &Polygon, start: Cell) -> Option<u64> {
     exact_tour(p, start, SearchLimit::default()).map(|w| w.len() as u64)
 }
 
@@ -574,190 +577,4 @@ pub fn cli(adversary: &str, pairs: &[String]) -> std::process::ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-/// What the walk enumeration of a decision table found.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct TableCheck {
-    /// Robot states (F, V, position, committed) reached.
-    pub states: u64,
-    /// Single steps tried.
-    pub transitions: u64,
-    /// Cells entered for which the table has no decision.
-    pub missing: u64,
-    /// Answers that reveal a cell the robot already knew or that is not a neighbour.
-    pub bad_answers: u64,
-    /// Distinct final polygons.
-    pub polygons: u64,
-    /// Final polygons that are not simple, lack a required exit, or score below the claim.
-    pub violations: Vec<String>,
-    /// The smallest robot steps / OPT over every final polygon, with the fewest steps that
-    /// reach it.
-    pub minimum: Option<Ratio>,
-}
-
-/// Checks a decision table independently of the search that wrote it: a breadth-first
-/// enumeration of every robot walk in the block (single steps onto known-free cells, detours
-/// and revisits included, first move east; a first move south is the mirror image), keeping
-/// the fewest steps per state (the table does not depend on steps, so that is the robot's
-/// best). Every final polygon (all seen-free cells visited, robot back on the start) is
-/// checked for simplicity and the exit rule by the grid code, and scored against its OPT by
-/// the foundation's exact search.
-pub fn check_table(t: &DecisionTable) -> TableCheck {
-    let cells = t.rows * t.cols;
-    let nb: Vec<u64> = (0..cells).map(|i| t.neighbours(i)).collect();
-    let known_of = |v: u64| {
-        let mut k = v;
-        let mut m = v;
-        while m != 0 {
-            let i = m.trailing_zeros();
-            m &= m - 1;
-            k |= nb[i as usize];
-        }
-        k
-    };
-    let mut out = TableCheck {
-        states: 0,
-        transitions: 0,
-        missing: 0,
-        bad_answers: 0,
-        polygons: 0,
-        violations: Vec::new(),
-        minimum: None,
-    };
-    type State = (u64, u64, u8, bool);
-    let start: State = (t.initial_free(), 1, 0, false);
-    let mut dist: rustc_hash::FxHashMap<State, u32> = rustc_hash::FxHashMap::default();
-    dist.insert(start, 0);
-    let mut queue = VecDeque::from([start]);
-    let mut terminals: rustc_hash::FxHashMap<u64, u32> = rustc_hash::FxHashMap::default();
-    while let Some(st) = queue.pop_front() {
-        let s = dist[&st];
-        let (free, visited, pos, committed) = st;
-        if free & !visited == 0 && pos == 0 {
-            let e = terminals.entry(free).or_insert(s);
-            *e = (*e).min(s);
-        }
-        let mut steps = nb[pos as usize] & free;
-        if st == start {
-            steps &= 2; // first move east
-        }
-        while steps != 0 {
-            let j = steps.trailing_zeros();
-            steps &= steps - 1;
-            out.transitions += 1;
-            let next = if visited >> j & 1 == 1 {
-                (free, visited, j as u8, committed)
-            } else if committed {
-                (free, visited | 1 << j, j as u8, true)
-            } else {
-                let Some(a) = t.get(free, visited | 1 << j, j) else {
-                    out.missing += 1;
-                    continue;
-                };
-                let unknown = nb[j as usize] & !known_of(visited);
-                if a.reveal & !unknown != 0 {
-                    out.bad_answers += 1;
-                }
-                (free | a.reveal, visited | 1 << j, j as u8, a.commit)
-            };
-            if let std::collections::hash_map::Entry::Vacant(e) = dist.entry(next) {
-                e.insert(s + 1);
-                queue.push_back(next);
-            }
-        }
-    }
-    out.states = dist.len() as u64;
-    out.polygons = terminals.len() as u64;
-    let mut sorted: Vec<(u64, u32)> = terminals.into_iter().collect();
-    sorted.sort_unstable();
-    for (free, steps) in sorted {
-        let local: Vec<Local> = (0..cells)
-            .filter(|&i| free >> i & 1 == 1)
-            .map(|i| ((i / t.cols) as i32, (i % t.cols) as i32))
-            .collect();
-        let p = Polygon::new(local.iter().map(|&l| to_global(Cell::ORIGIN, false, l)));
-        let exit = local.iter().copied().find(|&x| is_exit(&local, x));
-        let Some(opt) = block_opt(&p, Cell::ORIGIN) else {
-            out.violations
-                .push(format!("polygon {free:x}: no exact OPT"));
-            continue;
-        };
-        let ratio = Ratio::of_counts(u64::from(steps), opt.max(1));
-        let claim = u64::from(t.num) * opt <= u64::from(t.den) * u64::from(steps);
-        if !p.is_simple() || (t.need_exit && exit.is_none()) || !claim {
-            out.violations.push(format!(
-                "polygon {free:x}: simple {}, exit {exit:?}, robot {steps} against OPT {opt}",
-                p.is_simple()
-            ));
-        }
-        if out.minimum.as_ref().is_none_or(|m| ratio < *m) {
-            out.minimum = Some(ratio);
-        }
-    }
-    out
-}
-
-/// The exit rule of `spec/simple-7-6.md`, "Chaining blocks", on local cells: x is not the
-/// start, its north and west neighbours are in the block, and no other cell of the block lies
-/// in `{row >= rx - 1, col >= cx}` or `{row >= rx, col >= cx - 1}`.
-fn is_exit(cells: &[Local], x: Local) -> bool {
-    let (rx, cx) = x;
-    let has = |c: Local| cells.contains(&c);
-    x != (0, 0)
-        && has((rx - 1, cx))
-        && has((rx, cx - 1))
-        && cells.iter().all(|&y| {
-            y == x
-                || y == (rx - 1, cx)
-                || y == (rx, cx - 1)
-                || !((y.0 >= rx - 1 && y.1 >= cx) || (y.0 >= rx && y.1 >= cx - 1))
-        })
-}
-
-fn certify_search_table(name: &str, report: &mut CertifyReport) {
-    let Some(named) = crate::game::adversary::simple::table::table(name) else {
-        report
-            .failures
-            .push(format!("no checked-in table {name:?}"));
-        return;
-    };
-    let t = named.table();
-    let c = check_table(t);
-    report.lines.push(format!(
-        "table {name} ({}): box {} x {}, {} decisions, claim {}/{}, exit {}",
-        named.title,
-        t.rows,
-        t.cols,
-        t.decisions.len(),
-        t.num,
-        t.den,
-        if t.need_exit {
-            "required"
-        } else {
-            "not required"
-        }
-    ));
-    report.lines.push(format!(
-        "every robot walk (single steps, detours included, first move E): {} states, {} \
-         transitions, {} missing decisions, {} bad answers, {} distinct final polygons, {} \
-         violations, minimum steps/OPT {}",
-        c.states,
-        c.transitions,
-        c.missing,
-        c.bad_answers,
-        c.polygons,
-        c.violations.len(),
-        c.minimum.as_ref().map_or("none".into(), |m| m.to_string())
-    ));
-    if c.missing > 0 || c.bad_answers > 0 {
-        report.failures.push(format!(
-            "{} missing decisions, {} bad answers",
-            c.missing, c.bad_answers
-        ));
-    }
-    report
-        .failures
-        .extend(c.violations.iter().take(20).cloned());
-    report.minimum = c.minimum.unwrap_or_else(|| Ratio::of_counts(0, 1));
 }
