@@ -642,3 +642,149 @@ async fn a_replay_steps_to_the_apis_result_and_a_leaderboard_shows_the_apis_rank
     browser.close().await;
     app.stop().await;
 }
+
+impl Browser {
+    /// Where the centre of the element `selector` is on the page, in CSS pixels.
+    async fn centre_of(&mut self, selector: &str) -> (f64, f64) {
+        let r = self
+            .eval(&format!(
+                "(() => {{ const b = document.querySelector({selector:?}).getBoundingClientRect();
+                           return [b.x + b.width / 2, b.y + b.height / 2]; }})()"
+            ))
+            .await;
+        (r[0].as_f64().unwrap(), r[1].as_f64().unwrap())
+    }
+
+    /// A mouse event at (x, y) with the left button (`mousePressed`, `mouseMoved` held,
+    /// `mouseReleased`).
+    async fn mouse(&mut self, kind: &str, (x, y): (f64, f64)) {
+        let buttons = if kind == "mouseReleased" { 0 } else { 1 };
+        self.call(
+            "Input.dispatchMouseEvent",
+            json!({"type": kind, "x": x, "y": y, "button": "left", "buttons": buttons, "clickCount": 1}),
+        )
+        .await;
+    }
+
+    /// Drags the mouse over the editor cells `cells` ((column, row) from the top-left), as a
+    /// person paints with a pressed button.
+    async fn paint(&mut self, cells: &[(u32, u32)]) {
+        let at = |c: &(u32, u32)| format!("#editor rect[data-cell=\"{},{}\"]", c.0, c.1);
+        let first = self.centre_of(&at(&cells[0])).await;
+        self.mouse("mousePressed", first).await;
+        let mut last = first;
+        for c in &cells[1..] {
+            last = self.centre_of(&at(c)).await;
+            self.mouse("mouseMoved", last).await;
+        }
+        self.mouse("mouseReleased", last).await;
+    }
+}
+
+#[tokio::test]
+async fn the_workbench_draws_a_polygon_watches_smartdfs_and_compares_strategies() {
+    let Some(mut browser) = browser_or_skip().await else {
+        return;
+    };
+    let app = TestApp::start().await;
+    browser.open(&format!("{}/", app.url)).await;
+    browser
+        .eval("document.querySelector('#tab-workbench').click()")
+        .await;
+    // A new empty 6 x 4 grid; a 4 x 2 room painted by dragging along its two rows, a tail
+    // clicked cell by cell, then the start placed on the room's south-west cell.
+    browser.type_into("#ed-width", "6").await;
+    browser.type_into("#ed-height", "4").await;
+    browser
+        .eval("document.querySelector('#ed-resize').click()")
+        .await;
+    browser.paint(&[(1, 1), (2, 1), (3, 1), (4, 1)]).await;
+    browser.paint(&[(1, 2), (2, 2), (3, 2), (4, 2)]).await;
+    browser.paint(&[(4, 3)]).await;
+    browser
+        .eval("document.querySelector('#ed-start-mode').click()")
+        .await;
+    browser.paint(&[(1, 2)]).await;
+    browser
+        .wait_for("document.querySelector('#ed-info').textContent.startsWith('9 free cells, start at column 1, row 2')")
+        .await;
+    browser
+        .eval("document.querySelector('#ed-export').click()")
+        .await;
+    let rows = browser
+        .eval("document.querySelector('#ed-rows').value")
+        .await;
+    assert_eq!(rows, json!("######\n#....#\n#S...#\n####.#"));
+    // Watch SmartDFS on it step by step to the end: the page's result is the API's.
+    browser
+        .wait_for("document.querySelector('#wb-source option[value=\"editor\"]')")
+        .await;
+    browser.type_into("#wb-speed", "5").await;
+    browser
+        .eval("document.querySelector('#wb-strategy').value = 'smartdfs'; document.querySelector('#wb-watch').click()")
+        .await;
+    browser
+        .wait_for("document.querySelector('#wb-result-ratio')")
+        .await;
+    let id = browser
+        .eval("document.querySelector('#watch-title').dataset.game")
+        .await;
+    let (st, _, result) = app
+        .get(&format!("/v1/games/{}/result", id.as_str().unwrap()))
+        .await;
+    assert_eq!(st, 200, "{result}");
+    assert_eq!(result["polygon"]["cells"], 9);
+    assert_eq!(
+        browser.text("#wb-result-ratio").await,
+        ratio_text(&result["ratio"])
+    );
+    assert_eq!(
+        browser.text("#wb-result-steps").await,
+        result["steps"].to_string()
+    );
+    assert!(
+        browser
+            .text("#wb-position")
+            .await
+            .starts_with(&format!("step {0} of {0}", result["steps"]))
+    );
+    browser.screenshot_page("web-workbench.png").await;
+    // A grid/random@1 polygon in the editor, then DFS and SmartDFS side by side on it.
+    browser.type_into("#rnd-cells", "40").await;
+    browser.type_into("#rnd-seed", "3").await;
+    browser
+        .eval("document.querySelector('#rnd-fill').click()")
+        .await;
+    browser
+        .wait_for(
+            "document.querySelector('#ed-info').textContent.startsWith('40 free cells, start')",
+        )
+        .await;
+    browser
+        .eval("document.querySelector('#cmp-run').click()")
+        .await;
+    browser
+        .wait_for("document.querySelectorAll('#cmp-table tr[data-strategy]').length === 2")
+        .await;
+    for strategy in ["dfs", "smartdfs"] {
+        let row = format!("#cmp-table tr[data-strategy=\"{strategy}\"]");
+        let game = browser
+            .eval(&format!("document.querySelector({row:?}).dataset.game"))
+            .await;
+        let (_, _, r) = app
+            .get(&format!("/v1/games/{}/result", game.as_str().unwrap()))
+            .await;
+        assert_eq!(r["polygon"]["cells"], 40, "{r}");
+        assert_eq!(
+            browser.text(&format!("{row} td.ratio")).await,
+            ratio_text(&r["ratio"]),
+            "{strategy}"
+        );
+        if strategy == "dfs" {
+            assert_eq!(r["steps"], 78, "DFS takes 2C - 2 steps");
+        }
+    }
+    browser.screenshot_page("web-workbench-compare.png").await;
+    browser.close().await;
+    app.stop().await;
+}
