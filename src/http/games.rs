@@ -74,7 +74,7 @@ const MAX_PLAYER_LEN: usize = 100;
 /// Create a game.
 #[utoipa::path(post, path = "/v1/games", tag = "games", request_body = CreateGame,
     responses(
-        (status = 201, description = "The game, its secret token and the first observation", body = Object),
+        (status = 201, description = "The game, its secret token (none for a house game: the server plays it) and the first observation", body = Object),
         (status = 400, description = "validation_failed", content_type = "application/problem+json"),
         (status = 404, description = "adversary_not_found", content_type = "application/problem+json"),
         (status = 429, description = "too_many_games: this address has as many running games as it may; or rate_limited", content_type = "application/problem+json"),
