@@ -535,18 +535,18 @@ fn a_run_stopped_by_its_time_limit_continues_from_its_checkpoint() {
     let run = |ratio: &str| {
         Command::new(bin)
             .args(["search-adversary", "--box", "5x5", "--ratio", ratio])
-            .args(["--threads", "1", "--time-limit", "1", "--checkpoint"])
+            .args(["--threads", "1", "--time-limit", "0.3", "--checkpoint"])
             .arg(&checkpoint)
             .output()
             .unwrap()
     };
-    // 5 x 5 at 8/7 takes about 870 000 robot nodes, some seconds on one core: one second
-    // leaves it undecided.
+    // 5 x 5 at 8/7 takes about 870 000 robot nodes, some seconds on one core: 0.3 s leaves
+    // it undecided on any machine.
     let first = run("8/7");
     let stdout = String::from_utf8_lossy(&first.stdout);
     assert_eq!(first.status.code(), Some(3), "{stdout}");
     assert!(
-        stdout.contains("undecided after 1 s (time limit)"),
+        stdout.contains("undecided after 0 s (time limit)"),
         "{stdout}"
     );
     assert!(stdout.contains("progress kept in"), "{stdout}");
@@ -560,9 +560,8 @@ fn a_run_stopped_by_its_time_limit_continues_from_its_checkpoint() {
         "{err}"
     );
     let mut answer = run("8/7");
-    // On a slow machine a second run may be cut off too; each continues where the last
-    // stopped, so a few runs always finish.
-    for _ in 0..20 {
+    // Each run continues where the last stopped, so a few runs always finish.
+    for _ in 0..60 {
         if answer.status.code() != Some(3) {
             break;
         }
