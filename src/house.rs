@@ -9,6 +9,7 @@
 //! stops, the game stays where it stood, like a game whose player left.
 
 use crate::client::{JsonStrategy, strategy_for};
+use crate::game::adversary::SetupError;
 use crate::game::engine::{Game, GameSpec, GameStatus};
 use crate::live::{LiveGames, MoveError, MoveReply};
 use serde_json::{Value, json};
@@ -33,26 +34,34 @@ pub struct HousePlayer {
 }
 
 impl HousePlayer {
-    /// The player of strategy `name` for the game of `spec`, or a sentence saying why that
-    /// strategy cannot play it (an unknown name, or one of another family).
-    pub fn new(name: &str, spec: &GameSpec, pace_ms: u64) -> Result<HousePlayer, String> {
+    /// The player of strategy `name` for the game of `spec`; `Ok(Err(sentence))` when that
+    /// strategy cannot play it (an unknown name, one of another family, a pace out of range),
+    /// `Err` when the game itself cannot be set up (the game's creation reports that).
+    pub fn new(
+        name: &str,
+        spec: &GameSpec,
+        pace_ms: u64,
+    ) -> Result<Result<HousePlayer, String>, SetupError> {
+        let (scratch, params) = Game::create(spec)?;
         if pace_ms > MAX_PACE_MS {
-            return Err(format!(
+            return Ok(Err(format!(
                 "`pace_ms` must be from 0 to {MAX_PACE_MS} milliseconds, not {pace_ms}"
-            ));
+            )));
         }
-        let (scratch, params) = Game::create(spec).map_err(|e| e.to_string())?;
-        let mut strategy =
-            strategy_for(name, &spec.adversary, Some(spec.seed)).map_err(|e| e.to_string())?;
-        strategy
-            .start(&json!({"adversary": spec.adversary, "params": params}))
-            .map_err(|e| e.to_string())?;
-        Ok(HousePlayer {
+        let started = strategy_for(name, &spec.adversary, Some(spec.seed)).and_then(|mut s| {
+            s.start(&json!({"adversary": spec.adversary, "params": params}))?;
+            Ok(s)
+        });
+        let strategy = match started {
+            Ok(s) => s,
+            Err(e) => return Ok(Err(e.to_string())),
+        };
+        Ok(Ok(HousePlayer {
             strategy,
             scratch,
             name: name.to_string(),
             pace: Duration::from_millis(pace_ms),
-        })
+        }))
     }
 
     /// Plays game `id` with its move `token` to its end, in a task `tracker` follows, until

@@ -16,7 +16,9 @@
 //! minimum at or below the claim is exact.
 
 use super::{CertifyReport, block_opt};
-use crate::game::adversary::simple::decisions::{Answer, DecisionTable, Decisions, Knowledge};
+use crate::game::adversary::simple::decisions::{
+    Answer, BoxMasks, DecisionTable, Decisions, Knowledge,
+};
 use crate::game::adversary::simple::tree::{Local, to_global};
 use crate::game::grid::{Cell, Polygon};
 use crate::game::ratio::Ratio;
@@ -49,53 +51,21 @@ pub struct TableCheck {
     pub minimum: Option<Ratio>,
 }
 
-/// The box's cells as bits, with the shifts that move a whole mask one step.
-struct BoxMasks {
-    cols: u32,
-    full: u64,
-    /// Every cell but those of column 0 (a shift east must not wrap into it).
-    not_first_col: u64,
-    /// Every cell but those of the last column.
-    not_last_col: u64,
-}
-
-impl BoxMasks {
-    fn new(t: &DecisionTable) -> BoxMasks {
-        let full = t.full();
-        let first_col: u64 = (0..t.rows).map(|r| 1u64 << (r * t.cols)).sum();
-        BoxMasks {
-            cols: t.cols,
-            full,
-            not_first_col: full & !first_col,
-            not_last_col: full & !(first_col << (t.cols - 1)),
+/// The walking distance from cell `from` to the nearest cell of `to`, through `within` (which
+/// holds both), or `None` if `to` cannot be reached.
+fn distance(masks: &BoxMasks, from: u32, to: u64, within: u64) -> Option<u32> {
+    let mut seen = 1u64 << from;
+    let mut frontier = seen;
+    let mut d = 0;
+    while frontier & to == 0 {
+        frontier = masks.spread(frontier) & within & !seen;
+        if frontier == 0 {
+            return None;
         }
+        seen |= frontier;
+        d += 1;
     }
-
-    /// The cells next to a cell of `m`.
-    fn spread(&self, m: u64) -> u64 {
-        (((m << 1) & self.not_first_col)
-            | ((m >> 1) & self.not_last_col)
-            | (m << self.cols)
-            | (m >> self.cols))
-            & self.full
-    }
-
-    /// The walking distance from cell `from` to the nearest cell of `to`, through `within`
-    /// (which holds both), or `None` if `to` cannot be reached.
-    fn distance(&self, from: u32, to: u64, within: u64) -> Option<u32> {
-        let mut seen = 1u64 << from;
-        let mut frontier = seen;
-        let mut d = 0;
-        while frontier & to == 0 {
-            frontier = self.spread(frontier) & within & !seen;
-            if frontier == 0 {
-                return None;
-            }
-            seen |= frontier;
-            d += 1;
-        }
-        Some(d)
-    }
+    Some(d)
 }
 
 /// A final polygon met during the check.
@@ -177,9 +147,7 @@ impl Checker<'_> {
         let to_first = if unvisited == 0 {
             0
         } else {
-            self.masks
-                .distance(at, unvisited, free)
-                .expect("a polygon is connected")
+            distance(&self.masks, at, unvisited, free).expect("a polygon is connected")
         };
         let p = self.polygon(free);
         let Some(opt) = p.opt else {
@@ -208,10 +176,8 @@ impl Checker<'_> {
         let committed = tag & COMMITTED != 0;
         let unvisited = free & !visited;
         if unvisited == 0 {
-            let home = self
-                .masks
-                .distance(at, 1, visited)
-                .expect("the visited cells are connected");
+            let home =
+                distance(&self.masks, at, 1, visited).expect("the visited cells are connected");
             let p = self.polygon(free);
             let total = steps + home;
             p.best = Some(p.best.map_or(total, |b| b.min(total)));
@@ -277,7 +243,7 @@ pub fn check_table(t: &DecisionTable) -> TableCheck {
 pub fn check_and_trim(t: &DecisionTable) -> (TableCheck, DecisionTable) {
     let mut c = Checker {
         t,
-        masks: BoxMasks::new(t),
+        masks: t.masks(),
         polygons: FxHashMap::default(),
         used: FxHashMap::default(),
         out: TableCheck {

@@ -120,13 +120,11 @@ async fn create_game(
                 seed: seed.unwrap_or_default(),
                 max_steps: req.max_steps,
             };
-            match crate::game::engine::Game::create(&spec) {
+            match crate::house::HousePlayer::new(name, &spec, req.pace_ms.unwrap_or(0)) {
                 // Unknown adversaries and bad parameters get their own problems below.
                 Err(_) => None,
-                Ok(_) => Some(
-                    crate::house::HousePlayer::new(name, &spec, req.pace_ms.unwrap_or(0))
-                        .map_err(|e| ApiError::Validation(format!("`house`: {e}")))?,
-                ),
+                Ok(Err(e)) => return Err(ApiError::Validation(format!("`house`: {e}"))),
+                Ok(Ok(player)) => Some(player),
             }
         }
     };

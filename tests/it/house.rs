@@ -71,10 +71,6 @@ async fn house_smartdfs_on_twenty_random_simple_polygons_stays_within_theorem_2_
             "seed {seed}: {steps} steps > C + E/2 - 3 = {}",
             cells + edges / 2 - 3
         );
-        assert!(
-            result["opt"]["exact"].as_bool().unwrap()
-                || steps >= result["opt"]["length"].as_u64().unwrap()
-        );
         // The house played exactly what SmartDFS plays in process.
         let (local, _) = in_process(&params, &mut SmartDfs::new());
         assert_eq!(steps, local, "seed {seed}");

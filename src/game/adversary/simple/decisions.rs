@@ -36,44 +36,73 @@ pub struct Answer {
 /// A robot knowledge state: (F before the answer, V with the entered cell, the entered cell).
 pub type Knowledge = (u64, u64, u8);
 
-/// The cells next to a cell of `m` in a box `cols` wide with `full` its cells.
-fn spread(cols: u32, full: u64, m: u64) -> u64 {
-    // 2^(R W) - 1 over 2^W - 1 is the sum of 2^(r W): one bit per row, at column 0.
-    let first_col = full / ((1u64 << cols) - 1);
-    let east = (m << 1) & !first_col;
-    let west = (m >> 1) & !(first_col << (cols - 1));
-    (east | west | m << cols | m >> cols) & full
+/// A box's cells as bits (cell (r, c) is bit r W + c), with the masks that move a whole set
+/// of cells one step at once.
+#[derive(Clone, Copy, Debug)]
+pub struct BoxMasks {
+    cols: u32,
+    full: u64,
+    /// Every cell but those of column 0 (a shift east must not wrap into it).
+    not_first_col: u64,
+    /// Every cell but those of the last column.
+    not_last_col: u64,
+}
+
+impl BoxMasks {
+    /// The masks of a box of `rows` x `cols` cells (at most 64).
+    pub fn new(rows: u32, cols: u32) -> BoxMasks {
+        let cells = rows * cols;
+        let full = if cells == 64 {
+            u64::MAX
+        } else {
+            (1 << cells) - 1
+        };
+        let first_col: u64 = (0..rows).map(|r| 1u64 << (r * cols)).sum();
+        BoxMasks {
+            cols,
+            full,
+            not_first_col: full & !first_col,
+            not_last_col: full & !(first_col << (cols - 1)),
+        }
+    }
+
+    /// Every cell of the box.
+    pub fn full(&self) -> u64 {
+        self.full
+    }
+
+    /// The cells next to a cell of `m`.
+    pub fn spread(&self, m: u64) -> u64 {
+        (((m << 1) & self.not_first_col)
+            | ((m >> 1) & self.not_last_col)
+            | (m << self.cols)
+            | (m >> self.cols))
+            & self.full
+    }
 }
 
 /// The checks every table form shares for one decision: cells inside the box, the entered
 /// cell visited, visited cells free, known free cells next to visited ones, the answer only
 /// about the entered cell's unknown box neighbours.
 fn check_decision(
-    rows: u32,
-    cols: u32,
+    masks: &BoxMasks,
     (f, v, at): (u64, u64, u32),
     answer: Answer,
 ) -> Result<(), &'static str> {
-    let cells = rows * cols;
-    let full = if cells == 64 {
-        u64::MAX
-    } else {
-        (1 << cells) - 1
-    };
-    if at >= cells || (f | v | answer.reveal) & !full != 0 {
+    if at >= masks.full.count_ones() || (f | v | answer.reveal) & !masks.full != 0 {
         return Err("a cell outside the box");
     }
     if v >> at & 1 == 0 || f >> at & 1 == 0 || v & !f != 0 {
         return Err("f must be visited, and visited cells free");
     }
     // The robot sees only the neighbours of cells it stood on.
-    if f & !v & !spread(cols, full, v) != 0 {
+    if f & !v & !masks.spread(v) != 0 {
         return Err("every known free cell must be visited or next to a visited one");
     }
     if answer.reveal & f != 0 {
         return Err("the answer reveals only unknown cells");
     }
-    if answer.reveal & !spread(cols, full, 1 << at) != 0 {
+    if answer.reveal & !masks.spread(1 << at) != 0 {
         return Err("the answer reveals only neighbours of the entered cell");
     }
     Ok(())
@@ -316,7 +345,7 @@ impl DecisionTable {
                         reveal: ans,
                         commit: *kind == "commit",
                     };
-                    check_decision(rows, cols, (f, v, at), answer).map_err(&err)?;
+                    check_decision(&BoxMasks::new(rows, cols), (f, v, at), answer).map_err(&err)?;
                     decisions.push(((f, v, at as u8), answer));
                 }
                 _ => {
@@ -373,6 +402,7 @@ impl DecisionTable {
         use flate2::{Compression, write::DeflateEncoder};
         use std::io::Write;
         let rows: Vec<_> = self.decisions.iter().collect();
+        let masks = self.masks();
         let mut raw = vec![
             BINARY_VERSION,
             self.rows as u8,
@@ -397,7 +427,7 @@ impl DecisionTable {
             }
         }
         for ((f, v, _), _) in &rows {
-            let next = self.next_to(*v);
+            let next = masks.spread(*v) & !v;
             let packed = extract(*f, next);
             let n = next.count_ones().div_ceil(8) as usize;
             raw.extend(&packed.to_le_bytes()[..n]);
@@ -457,6 +487,7 @@ impl DecisionTable {
             decisions: Decisions::default(),
         };
         let n = count as usize;
+        let masks = table.masks();
         let mut at = 16;
         let ends = || "the compact table ends early".to_string();
         let mut visited = Vec::with_capacity(n);
@@ -478,7 +509,8 @@ impl DecisionTable {
         }
         let mut free = Vec::with_capacity(n);
         for &v in &visited {
-            let next = table.next_to(v & table.full());
+            let v = v & masks.full();
+            let next = masks.spread(v) & !v;
             let len = next.count_ones().div_ceil(8) as usize;
             let chunk = raw.get(at..at + len).ok_or_else(ends)?;
             at += len;
@@ -513,7 +545,7 @@ impl DecisionTable {
                 reveal,
                 commit: byte >> 7 == 1,
             };
-            check_decision(rows, cols, (f, v, cell), answer)
+            check_decision(&masks, (f, v, cell), answer)
                 .map_err(|e| format!("decision {i}: {e}"))?;
             decisions.push(((f, v, cell as u8), answer));
         }
@@ -521,9 +553,9 @@ impl DecisionTable {
         table.with_first_move()
     }
 
-    /// The box cells next to a cell of `v` and not in it.
-    fn next_to(&self, v: u64) -> u64 {
-        spread(self.cols, self.full(), v) & !v
+    /// The masks of the table's box.
+    pub fn masks(&self) -> BoxMasks {
+        BoxMasks::new(self.rows, self.cols)
     }
 
     /// The text form (decisions sorted, so the same table always gives the same text).

@@ -88,6 +88,10 @@ pub struct SearchVersion {
     pub default_table: &'static str,
     /// The tables its `tree` parameter takes.
     pub tables: &'static [&'static str],
+    /// Its title in discovery.
+    pub title: &'static str,
+    /// Its summary in discovery.
+    pub summary: &'static str,
 }
 
 /// The published versions, oldest first.
@@ -96,11 +100,23 @@ pub const VERSIONS: [SearchVersion; 2] = [
         id: SEARCH_ID,
         default_table: "4x5-9-8",
         tables: &["4x5-9-8"],
+        title: "Chained blocks from the exact block-game search, 4 x 5 (simple polygons)",
+        summary: "The staircase of grid/simple-7-6@1, each block decided by a table the exact AND-OR \
+             search of the block game wrote (the 4 x 5 box at 9/8): every cell you enter is \
+             answered from what you know, and the block is fixed as soon as that wins. Kept for \
+             its stored games; grid/simple-search@2 is the strongest certified simple-polygon \
+             adversary here (17/15).",
     },
     SearchVersion {
         id: SEARCH_ID_2,
         default_table: "4x8-17-15",
         tables: &["4x8-17-15", "4x5-9-8"],
+        title: "Chained blocks from the exact block-game search, 4 x 8 (simple polygons)",
+        summary: "The strongest certified simple-polygon adversary here: the staircase of \
+             grid/simple-7-6@1, each block decided by the table the exact AND-OR search of the \
+             block game wrote for the 4 x 8 box, whose exact value is 17/15. Every cell you enter \
+             is answered from what you know, and the block is fixed as soon as that wins. The \
+             table's ratio is checked over every robot walk by lowerbound certify.",
     },
 ];
 
@@ -289,28 +305,11 @@ impl GridAdversary for SearchBlocks {
 pub fn search_info(v: &SearchVersion) -> crate::game::AdversaryInfo {
     use serde_json::json;
     let default = table(v.default_table).expect("a version's default table is checked in");
-    let summary = if v.id == SEARCH_ID {
-        "The staircase of grid/simple-7-6@1, each block decided by a table the exact AND-OR \
-         search of the block game wrote (the 4 x 5 box at 9/8): every cell you enter is \
-         answered from what you know, and the block is fixed as soon as that wins. Kept for \
-         its stored games; grid/simple-search@2 is the strongest certified simple-polygon \
-         adversary here (17/15)."
-    } else {
-        "The strongest certified simple-polygon adversary here: the staircase of \
-         grid/simple-7-6@1, each block decided by the table the exact AND-OR search of the \
-         block game wrote for the 4 x 8 box, whose exact value is 17/15. Every cell you enter \
-         is answered from what you know, and the block is fixed as soon as that wins. The \
-         table's ratio is checked over every robot walk by lowerbound certify."
-    };
     crate::game::AdversaryInfo {
         id: v.id,
         family: crate::game::Family::Grid,
-        title: if v.id == SEARCH_ID {
-            "Chained blocks from the exact block-game search, 4 x 5 (simple polygons)"
-        } else {
-            "Chained blocks from the exact block-game search, 4 x 8 (simple polygons)"
-        },
-        summary,
+        title: v.title,
+        summary: v.summary,
         params: json!({
             "type": "object",
             "additionalProperties": false,
