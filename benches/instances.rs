@@ -3,7 +3,11 @@
 //! requests to one instance) and with random routing (each request to either). The load
 //! generator is this process, the servers are others, on loopback.
 //!
-//! Run: `cargo bench --bench instances` (`-- --seconds S --connections C`). The PostgreSQL rows
+//! Every database starts with the games of an earlier tournament (`--history N` finished games,
+//! 20 000 unless told), as a server in use has: a statement that scans `games` instead of
+//! looking its rows up shows in the figures, as it would in production.
+//!
+//! Run: `cargo bench --bench instances` (`-- --seconds S --connections C --history N --rounds R`). The PostgreSQL rows
 //! need `LOWERBOUND_BENCH_POSTGRES_URL` (or `LOWERBOUND_TEST_POSTGRES_URL`): a server the bench
 //! may create schemas on; without one they are skipped. Figures in BENCHMARKS.md.
 
@@ -15,7 +19,7 @@ use lowerbound::game::grid::{Dir, GridGame, GridStatus};
 use lowerbound::strategy::{Dfs, play_grid};
 use rand::{Rng, SeedableRng};
 use serde_json::{Value, json};
-use sqlx::{AssertSqlSafe, Connection};
+use sqlx::{AssertSqlSafe, Connection, Executor};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::io::AsyncBufReadExt;
@@ -189,15 +193,57 @@ async fn schema(base: &str, made: &mut Vec<String>) -> String {
     url
 }
 
+/// Stores `n` finished games, with ids no run uses, in the database at `url` (already migrated
+/// by a server): the history a server in use has.
+async fn add_history(url: &str, n: u64) {
+    // The same row for both backends: a finished corridor game, its token hash 32 zero bytes.
+    let games = |series: &str, zeros: &str| {
+        format!(
+            "INSERT INTO games (id, adversary, params, seed, token_hash, status, result, created_at)
+             SELECT 'history-' || i, 'grid/corridor-2@1', '{{\"q\":2}}', i, {zeros}, 'finished',
+                    '{{}}', 0 FROM {series}"
+        )
+    };
+    if url.starts_with("sqlite:") {
+        let mut c = sqlx::SqliteConnection::connect(url).await.unwrap();
+        c.execute(AssertSqlSafe(games(
+            &format!("(WITH RECURSIVE s(i) AS (SELECT 1 UNION ALL SELECT i + 1 FROM s WHERE i < {n}) SELECT i FROM s)"),
+            "zeroblob(32)",
+        )))
+        .await
+        .unwrap();
+    } else {
+        let mut c = sqlx::PgConnection::connect(url).await.unwrap();
+        c.execute(AssertSqlSafe(games(
+            &format!("generate_series(1, {n}) AS i"),
+            "decode(repeat('00', 32), 'hex')",
+        )))
+        .await
+        .unwrap();
+        c.execute("ANALYZE games").await.unwrap();
+    }
+}
+
 fn main() {
     let mut seconds = 5.0;
     let mut connections = 16;
+    let mut history = 20_000;
+    let mut rounds = 3;
     let args: Vec<String> = std::env::args().collect();
     let mut i = 1;
     while i < args.len() {
         match args[i].as_str() {
             "--seconds" => {
                 seconds = args[i + 1].parse().expect("--seconds takes a number");
+                i += 1;
+            }
+            "--rounds" => {
+                rounds = args[i + 1].parse().expect("--rounds takes a count");
+                assert!(rounds > 0, "--rounds takes a count of at least 1");
+                i += 1;
+            }
+            "--history" => {
+                history = args[i + 1].parse().expect("--history takes a count");
                 i += 1;
             }
             "--connections" => {
@@ -218,64 +264,90 @@ fn main() {
         .ok()
         .filter(|u| !u.is_empty());
     println!(
-        "durable single moves over HTTP, {connections} connections, {seconds} s per row, server processes on loopback"
+        "durable single moves over HTTP, {connections} connections, {seconds} s per row, {rounds} rounds (the rows in turn, each round), server processes on loopback, {history} earlier games in each database"
     );
-    println!(
-        "{:<44} {:>10} {:>9} {:>9}",
-        "row", "moves/s", "p50 ms", "p99 ms"
-    );
-    let print = |name: &str, r: &Row| {
-        println!(
-            "{name:<44} {:>10.0} {:>9.2} {:>9.2}",
-            r.moves as f64 / r.elapsed.as_secs_f64(),
-            r.latency.value_at_quantile(0.5) as f64 / 1e6,
-            r.latency.value_at_quantile(0.99) as f64 / 1e6
-        );
-    };
+    let mut rows: Vec<(&str, bool, usize, bool)> = vec![("SQLite, 1 instance", false, 1, false)];
+    if pg.is_some() {
+        rows.extend([
+            ("PostgreSQL, 1 instance", true, 1, false),
+            ("PostgreSQL, 2 instances, sticky routing", true, 2, false),
+            ("PostgreSQL, 2 instances, random routing", true, 2, true),
+        ]);
+    }
+    // (moves/s, p50 ms, p99 ms) of each row, round by round.
+    let mut figures: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); rows.len()];
     rt.block_on(async {
         let dir = tempfile::tempdir().unwrap();
-        let sqlite = format!(
-            "sqlite://{}?mode=rwc",
-            dir.path().join("bench.db").display()
-        );
-        let one = [start(&sqlite).await];
-        print(
-            "SQLite, 1 instance",
-            &run(&one, connections, seconds, false, walk.clone()).await,
-        );
-        drop(one);
-        let Some(base) = pg else {
-            println!("PostgreSQL rows skipped: set LOWERBOUND_BENCH_POSTGRES_URL");
-            return;
-        };
         let mut made = Vec::new();
-        let url = schema(&base, &mut made).await;
-        let one = [start(&url).await];
-        print(
-            "PostgreSQL, 1 instance",
-            &run(&one, connections, seconds, false, walk.clone()).await,
-        );
-        drop(one);
-        let url = schema(&base, &mut made).await;
-        let two = [start(&url).await, start(&url).await];
-        print(
-            "PostgreSQL, 2 instances, sticky routing",
-            &run(&two, connections, seconds, false, walk.clone()).await,
-        );
-        drop(two);
-        let url = schema(&base, &mut made).await;
-        let two = [start(&url).await, start(&url).await];
-        print(
-            "PostgreSQL, 2 instances, random routing",
-            &run(&two, connections, seconds, true, walk.clone()).await,
-        );
-        drop(two);
-        let mut admin = sqlx::PgConnection::connect(&base).await.unwrap();
-        for name in made {
-            sqlx::raw_sql(AssertSqlSafe(format!("DROP SCHEMA {name} CASCADE")))
-                .execute(&mut admin)
-                .await
-                .unwrap();
+        for round in 1..=rounds {
+            for (k, &(name, postgres, instances, random)) in rows.iter().enumerate() {
+                let url = match (&pg, postgres) {
+                    (Some(base), true) => schema(base, &mut made).await,
+                    _ => format!(
+                        "sqlite://{}?mode=rwc",
+                        dir.path().join(format!("bench-{round}.db")).display()
+                    ),
+                };
+                let mut servers = Vec::new();
+                for _ in 0..instances {
+                    servers.push(start(&url).await);
+                }
+                add_history(&url, history).await;
+                let r = run(&servers, connections, seconds, random, walk.clone()).await;
+                drop(servers);
+                let f = (
+                    r.moves as f64 / r.elapsed.as_secs_f64(),
+                    r.latency.value_at_quantile(0.5) as f64 / 1e6,
+                    r.latency.value_at_quantile(0.99) as f64 / 1e6,
+                );
+                println!(
+                    "round {round}: {name:<44} {:>7.0} moves/s, p50 {:.2} ms, p99 {:.2} ms",
+                    f.0, f.1, f.2
+                );
+                figures[k].push(f);
+            }
+        }
+        if let Some(base) = &pg {
+            let mut admin = sqlx::PgConnection::connect(base).await.unwrap();
+            for name in made {
+                sqlx::raw_sql(AssertSqlSafe(format!("DROP SCHEMA {name} CASCADE")))
+                    .execute(&mut admin)
+                    .await
+                    .unwrap();
+            }
         }
     });
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!();
+    println!(
+        "{:<44} {:>10} {:>9} {:>9}",
+        "row (medians of the rounds)", "moves/s", "p50 ms", "p99 ms"
+    );
+    for (k, &(name, ..)) in rows.iter().enumerate() {
+        let f = &figures[k];
+        println!(
+            "{name:<44} {:>10.0} {:>9.2} {:>9.2}",
+            median(f.iter().map(|x| x.0).collect()),
+            median(f.iter().map(|x| x.1).collect()),
+            median(f.iter().map(|x| x.2).collect())
+        );
+    }
+    if rows.len() > 1 {
+        // Each round's ratio compares rows measured a few seconds apart, so the machine's
+        // drift between rounds cancels out of it.
+        let ratios: Vec<f64> = (0..rounds)
+            .map(|r| figures[1][r].0 / figures[0][r].0)
+            .collect();
+        let each: Vec<String> = ratios.iter().map(|x| format!("{x:.2}")).collect();
+        println!(
+            "PostgreSQL / SQLite, 1 instance: {} by round, median {:.2}",
+            each.join(", "),
+            median(ratios.clone())
+        );
+    } else {
+        println!("PostgreSQL rows skipped: set LOWERBOUND_BENCH_POSTGRES_URL");
+    }
 }

@@ -10,6 +10,7 @@ use crate::metrics::StoreMetrics;
 use sqlx::PgPool;
 use sqlx::Row;
 use sqlx::postgres::{PgConnectOptions, PgPoolOptions};
+use std::collections::HashMap;
 use std::str::FromStr;
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -63,9 +64,15 @@ struct PgAppend {
 
 /// The group commit: every game's version is compared and set, its move requests inserted and
 /// its end recorded, in one statement (so one round trip and one commit for the whole group).
-/// Each game comes back with whether it was stored and whether it exists: a game whose stored
-/// `next_seq` is not the one its appender saw is left untouched (another instance stored a
-/// request of it first).
+/// It returns the games it stored: a game whose stored `next_seq` is not the one its appender
+/// saw is left untouched (another instance stored a request of it first), and so is a game
+/// that does not exist.
+///
+/// `g.id = ANY($1)` is there for the planner: without it, it joins the batch (estimated at ten
+/// rows whatever its size) with `games` by a sequential scan of the whole table once `games`
+/// is a few pages long, so that every commit read every game ever played; with it, the games
+/// of the group are found through the primary key. The plan is the same for every group, so
+/// the prepared statement's generic plan serves and nothing is planned per commit.
 const GROUP_COMMIT: &str = "
 WITH batch AS (
     SELECT * FROM UNNEST($1::text[], $2::bigint[], $3::bigint[], $4::text[], $5::text[])
@@ -76,7 +83,7 @@ WITH batch AS (
            status = COALESCE(b.status, g.status),
            result = COALESCE(b.result, g.result)
       FROM batch b
-     WHERE g.id = b.game_id AND g.next_seq = b.first_seq
+     WHERE g.id = ANY($1::text[]) AND g.id = b.game_id AND g.next_seq = b.first_seq
     RETURNING g.id
 ), inserted AS (
     INSERT INTO moves (game_id, seq, moves, applied)
@@ -85,10 +92,11 @@ WITH batch AS (
         AS m(game_id, seq, moves, applied)
      WHERE m.game_id IN (SELECT id FROM versioned)
 )
-SELECT b.game_id AS id,
-       b.game_id IN (SELECT id FROM versioned) AS stored,
-       EXISTS (SELECT 1 FROM games g WHERE g.id = b.game_id) AS known
-  FROM batch b";
+SELECT id FROM versioned";
+
+/// Which of the games a group commit did not store exist: those were behind another
+/// instance's write, the others are unknown. Asked only when a group left some out.
+const KNOWN_GAMES: &str = "SELECT id FROM games WHERE id = ANY($1::text[])";
 
 impl PostgresStore {
     /// Connects to `url` (`postgres://USER:PASSWORD@HOST:PORT/DATABASE`, with the usual query
@@ -99,7 +107,14 @@ impl PostgresStore {
         let options = PgConnectOptions::from_str(url)?
             // Acknowledged moves must survive a crash of the database machine: never let a
             // server-wide `synchronous_commit = off` apply to this store.
-            .options([("synchronous_commit", "on")]);
+            .options([
+                ("synchronous_commit", "on"),
+                // Every statement here is prepared once per connection and looks rows up by
+                // key, so one plan serves all its executions. Left to choose, PostgreSQL
+                // re-plans the group commit on every call (its arrays look cheaper as
+                // constants), which cost more than executing it.
+                ("plan_cache_mode", "force_generic_plan"),
+            ]);
         let pool = PgPoolOptions::new()
             .max_connections(8)
             .acquire_timeout(Duration::from_secs(10))
@@ -304,14 +319,14 @@ async fn group_commits(
                     metrics.commit_group_moves.observe(moves as f64);
                     for a in group {
                         let answer = match outcomes.get(&a.game_id) {
-                            Some(&(true, _)) => Ok(()),
-                            Some(&(false, false)) | None => {
-                                Err(StoreError::UnknownGame(a.game_id.clone()))
-                            }
-                            Some(&(false, true)) => Err(StoreError::Conflict {
+                            Some(Stored::Yes) => Ok(()),
+                            Some(Stored::Behind) => Err(StoreError::Conflict {
                                 game: a.game_id.clone(),
                                 seq: a.first_seq,
                             }),
+                            Some(Stored::Unknown) | None => {
+                                Err(StoreError::UnknownGame(a.game_id.clone()))
+                            }
                         };
                         let _ = a.done.send(answer);
                     }
@@ -328,12 +343,23 @@ async fn group_commits(
     }
 }
 
-/// Runs [`GROUP_COMMIT`] for `group`; returns, by game, whether it was stored and whether it
-/// exists.
+/// What a group commit did with one game's appends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stored {
+    /// Stored.
+    Yes,
+    /// Not stored: the game's stored `next_seq` had moved past the appends' first seq.
+    Behind,
+    /// Not stored: no such game.
+    Unknown,
+}
+
+/// Runs [`GROUP_COMMIT`] for `group` (and, if it left games out, [`KNOWN_GAMES`]); returns
+/// what became of each game.
 async fn commit_group(
     pool: &PgPool,
     group: &[PgAppend],
-) -> Result<std::collections::HashMap<String, (bool, bool)>, StoreError> {
+) -> Result<HashMap<String, Stored>, StoreError> {
     let n = group.len();
     let (mut ids, mut firsts, mut nexts, mut statuses, mut results) = (
         Vec::with_capacity(n),
@@ -358,7 +384,7 @@ async fn commit_group(
             applied.push(mv.applied as i64);
         }
     }
-    let rows = sqlx::query(GROUP_COMMIT)
+    let stored: Vec<String> = sqlx::query_scalar(GROUP_COMMIT)
         .bind(&ids)
         .bind(&firsts)
         .bind(&nexts)
@@ -370,12 +396,24 @@ async fn commit_group(
         .bind(&applied)
         .fetch_all(pool)
         .await?;
-    rows.iter()
-        .map(|r| {
-            Ok((
-                r.try_get("id")?,
-                (r.try_get("stored")?, r.try_get("known")?),
-            ))
-        })
-        .collect()
+    let mut outcomes: HashMap<String, Stored> =
+        stored.into_iter().map(|id| (id, Stored::Yes)).collect();
+    let left_out: Vec<&str> = ids
+        .iter()
+        .copied()
+        .filter(|id| !outcomes.contains_key(*id))
+        .collect();
+    if !left_out.is_empty() {
+        let known: Vec<String> = sqlx::query_scalar(KNOWN_GAMES)
+            .bind(&left_out)
+            .fetch_all(pool)
+            .await?;
+        for id in left_out {
+            outcomes.insert(id.to_string(), Stored::Unknown);
+        }
+        for id in known {
+            outcomes.insert(id, Stored::Behind);
+        }
+    }
+    Ok(outcomes)
 }

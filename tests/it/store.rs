@@ -41,6 +41,7 @@ for_every_backend!(
     the_ending_is_written_with_the_last_move,
     a_duplicate_seq_is_refused_and_changes_nothing,
     a_move_for_an_unknown_game_is_refused,
+    appends_committed_together_are_answered_each_on_its_own,
     an_unknown_game_is_none,
     odd_and_long_ids_are_kept_apart_exactly,
     reopening_keeps_everything_and_migrates_nothing_twice,
@@ -264,6 +265,64 @@ async fn a_move_for_an_unknown_game_is_refused(url: String) {
         "{e:?}"
     );
     assert!(store.load_game("nobody").await.unwrap().is_none());
+    store.close().await;
+}
+
+/// Many games' appends at once, so that the store commits them in groups: the stale and the
+/// unknown ones are refused, each with its own reason, and the others are stored as if alone.
+async fn appends_committed_together_are_answered_each_on_its_own(url: String) {
+    let store = open(&url).await;
+    for g in 0..20 {
+        store.create_game(&game(&format!("g{g}"))).await.unwrap();
+    }
+    for g in 10..20 {
+        store
+            .append_move(&format!("g{g}"), &mv(0, "E"), None)
+            .await
+            .unwrap();
+    }
+    // g0..g9: their first request; g10..g19: a second request 0; ghost0..ghost4: no game.
+    let ids: Vec<String> = (0..20)
+        .map(|g| format!("g{g}"))
+        .chain((0..5).map(|g| format!("ghost{g}")))
+        .collect();
+    let (request, ending) = (mv(0, "W"), finished(1));
+    let answers = futures_util::future::join_all(
+        ids.iter()
+            .map(|id| store.append_move(id, &request, Some(&ending))),
+    )
+    .await;
+    for (id, answer) in ids.iter().zip(answers) {
+        let g: usize = id
+            .trim_start_matches(['g', 'h', 'o', 's', 't'])
+            .parse()
+            .unwrap();
+        match answer {
+            Ok(()) => assert!(id.starts_with('g') && g < 10, "{id} was stored"),
+            Err(e) if id.starts_with("ghost") => assert!(
+                matches!(&e, StoreError::Database(sqlx::Error::Database(d)) if d.is_foreign_key_violation())
+                    || matches!(&e, StoreError::UnknownGame(u) if u == id),
+                "{id}: {e:?}"
+            ),
+            Err(e) => assert!(
+                g >= 10
+                    && (is_unique_violation(&e)
+                        || matches!(&e, StoreError::Conflict { game, seq: 0 } if game == id)),
+                "{id}: {e:?}"
+            ),
+        }
+    }
+    for g in 0..20 {
+        let (record, moves) = load(&store, &format!("g{g}")).await;
+        if g < 10 {
+            assert_eq!(moves, vec![mv(0, "W")], "g{g}");
+            assert_eq!(record.status, GameStatus::Finished, "g{g}");
+        } else {
+            assert_eq!(moves, vec![mv(0, "E")], "g{g}");
+            assert_eq!(record.status, GameStatus::Running, "g{g}");
+        }
+    }
+    assert!(store.load_game("ghost0").await.unwrap().is_none());
     store.close().await;
 }
 
