@@ -227,6 +227,7 @@ async fn start_server(database_url: &str) -> (SocketAddr, Arc<LiveGames>, Cancel
         shutdown: shutdown.clone(),
         sockets: TaskTracker::new(),
         tournaments,
+        house: lowerbound::house::HouseGames::new(live.clone(), shutdown.clone()),
         // The ceiling and the game routes are measured without per-client limits: the load
         // comes from one address on purpose.
         limits: unlimited(),

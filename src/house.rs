@@ -5,15 +5,20 @@
 //!
 //! The strategy plays a private copy of the game, whose observations it reads; what it does
 //! is sent to the real game through [`LiveGames::apply_moves`], so every watcher sees the
-//! moves as any client's. The instance that created the game plays it: if that instance
-//! stops, the game stays where it stood, like a game whose player left.
+//! moves as any client's. The strategy and pace are stored with the game, and the instance
+//! playing it holds a lease on it ([`LEASE`], renewed every [`RENEW`]): when that instance
+//! stops (it hands its games back) or dies (its leases go stale), another instance, or the
+//! same one restarted, takes the game over within [`DISCOVER`] and continues it from its
+//! stored moves: the strategy replays them on its copy and goes on from where it was.
 
 use crate::client::{JsonStrategy, strategy_for};
 use crate::game::adversary::SetupError;
 use crate::game::engine::{Game, GameSpec, GameStatus};
 use crate::live::{LiveGames, MoveError, MoveReply};
+use crate::store::{HouseClaim, Store, StoreError};
 use serde_json::{Value, json};
-use std::sync::Arc;
+use std::collections::HashSet;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
@@ -24,6 +29,20 @@ pub const MAX_PACE_MS: u64 = 10_000;
 /// Strategy outputs sent in one request when there is no pace to keep.
 const BATCH: usize = 256;
 
+/// How long a house game's lease stays good without being renewed: after it, the game's
+/// instance is taken for dead and another takes the game over.
+pub const LEASE: Duration = Duration::from_secs(10);
+
+/// How often the instance playing a house game renews its lease (well within [`LEASE`],
+/// whatever the game's pace).
+pub const RENEW: Duration = Duration::from_secs(2);
+
+/// How often an instance looks for house games whose lease went stale.
+pub const DISCOVER: Duration = Duration::from_secs(1);
+
+/// The most house games one look takes over.
+const TAKE_AT_ONCE: u32 = 64;
+
 /// A house strategy ready to play: the strategy, started on the game's parameters, and its
 /// private copy of the game.
 pub struct HousePlayer {
@@ -31,6 +50,14 @@ pub struct HousePlayer {
     scratch: Game,
     name: String,
     pace: Duration,
+}
+
+/// Where a house player starts: the game's stored move requests and the moves they applied
+/// (both zero for a new game). The strategy replays that many moves on its copy first.
+#[derive(Clone, Copy, Debug, Default)]
+struct Stored {
+    requests: u64,
+    applied: u64,
 }
 
 impl HousePlayer {
@@ -64,33 +91,33 @@ impl HousePlayer {
         }))
     }
 
-    /// Plays game `id` with its move `token` to its end, in a task `tracker` follows, until
-    /// `shutdown`.
-    pub fn spawn(
-        self,
-        live: Arc<LiveGames>,
-        id: String,
-        token: String,
-        tracker: &TaskTracker,
-        shutdown: CancellationToken,
-    ) {
-        tracker.spawn(async move {
-            tokio::select! {
-                reason = self.play(&live, &id, &token) => {
-                    if let Some(reason) = reason {
-                        tracing::info!(game = %id, %reason, "a house game stopped before its end");
-                    }
-                }
-                () = shutdown.cancelled() => {}
-            }
-        });
+    /// The document stored with the game: what another instance needs to play it on.
+    fn house(&self) -> Value {
+        json!({"strategy": self.name, "pace_ms": self.pace.as_millis() as u64})
     }
 
-    /// Plays to the end; `Some(reason)` if the strategy or the server stopped it first.
-    async fn play(mut self, live: &Arc<LiveGames>, id: &str, token: &str) -> Option<String> {
+    /// The player a stored `house` document describes, for the game of `spec`.
+    fn from_stored(house: &Value, spec: &GameSpec) -> Result<HousePlayer, String> {
+        let name = house["strategy"]
+            .as_str()
+            .ok_or("the stored house document names no strategy")?;
+        let pace_ms = house["pace_ms"].as_u64().unwrap_or(0);
+        HousePlayer::new(name, spec, pace_ms).map_err(|e| e.to_string())?
+    }
+
+    /// Plays to the end from `from`; `Some(reason)` if the strategy or the server stopped it
+    /// first.
+    async fn play(
+        mut self,
+        live: &Arc<LiveGames>,
+        id: &str,
+        token: &str,
+        from: Stored,
+    ) -> Option<String> {
         let per_request = if self.pace.is_zero() { BATCH } else { 1 };
         let mut observation = self.scratch.take_observation();
-        let mut seq = 0u64;
+        let mut seq = from.requests;
+        let mut total = 0u64;
         loop {
             let mut batch: Option<Value> = None;
             let mut outputs = 0;
@@ -116,8 +143,12 @@ impl HousePlayer {
                     ));
                     break;
                 }
-                batch = Some(merge(batch.take(), moves));
-                outputs += 1;
+                total += applied.applied as u64;
+                // Moves stored before a takeover were sent already: replayed on the copy only.
+                if total > from.applied {
+                    batch = Some(merge(batch.take(), moves));
+                    outputs += 1;
+                }
             }
             if let Some(moves) = batch {
                 match live.apply_moves(id, Some(token), seq, moves).await {
@@ -132,11 +163,204 @@ impl HousePlayer {
             if stopped.is_some() || self.scratch.status() != GameStatus::Running {
                 return stopped;
             }
-            if self.pace.is_zero() {
+            if self.pace.is_zero() || total <= from.applied {
                 tokio::task::yield_now().await;
             } else {
                 tokio::time::sleep(self.pace).await;
             }
+        }
+    }
+}
+
+/// The house games of an instance: it plays those it created and takes over those whose
+/// lease went stale.
+#[derive(Debug)]
+pub struct HouseGames {
+    live: Arc<LiveGames>,
+    shutdown: CancellationToken,
+    tasks: TaskTracker,
+    /// This instance, as its leases name it.
+    instance: String,
+    /// The games this instance is playing, so that it never plays one twice.
+    playing: Mutex<HashSet<String>>,
+}
+
+fn now_ms() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis() as i64)
+        .unwrap_or(0)
+}
+
+impl HouseGames {
+    /// The house games over `live`; their players stop when `shutdown` is cancelled.
+    pub fn new(live: Arc<LiveGames>, shutdown: CancellationToken) -> Arc<HouseGames> {
+        Arc::new(HouseGames {
+            live,
+            shutdown,
+            tasks: TaskTracker::new(),
+            instance: uuid::Uuid::new_v4().simple().to_string(),
+            playing: Mutex::new(HashSet::new()),
+        })
+    }
+
+    fn store(&self) -> &Store {
+        self.live.store()
+    }
+
+    fn lock_playing(&self) -> std::sync::MutexGuard<'_, HashSet<String>> {
+        // Single inserts and removes: a poisoned lock still holds a consistent set.
+        self.playing.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Plays game `id`, just created, with `player` and the game's move `token`: the house
+    /// document is stored with the game (with this instance's lease) before the first move.
+    pub async fn start(
+        self: &Arc<Self>,
+        player: HousePlayer,
+        id: String,
+        token: String,
+    ) -> Result<(), StoreError> {
+        self.store()
+            .set_house(&id, &player.house(), &self.instance, now_ms())
+            .await?;
+        self.spawn(player, id, token, Stored::default());
+        Ok(())
+    }
+
+    /// Takes over the house games nobody plays (on server start) and keeps looking for
+    /// games whose lease goes stale. On SQLite, which only this instance uses, every running
+    /// house game is taken at once; on PostgreSQL, a game another instance plays is taken
+    /// only once its lease is stale.
+    pub async fn resume_all(self: &Arc<Self>) {
+        if matches!(self.store(), Store::Sqlite(_)) {
+            // Not fatal: a store opened read-only still serves reads, and the games wait.
+            if let Err(e) = self.take_over(i64::MAX).await {
+                tracing::warn!(error = %e, "cannot take over the house games");
+            }
+        }
+        let this = self.clone();
+        self.tasks.spawn(async move {
+            loop {
+                tokio::select! {
+                    () = this.shutdown.cancelled() => break,
+                    () = tokio::time::sleep(DISCOVER) => {}
+                }
+                let stale_before = now_ms() - LEASE.as_millis() as i64;
+                if let Err(e) = this.take_over(stale_before).await {
+                    tracing::warn!(error = %e, "cannot look for house games to take over");
+                }
+            }
+        });
+    }
+
+    /// Claims the running house games whose lease was renewed before `stale_before_ms`
+    /// and plays each from its stored moves.
+    async fn take_over(self: &Arc<Self>, stale_before_ms: i64) -> Result<(), StoreError> {
+        loop {
+            let claims = self
+                .store()
+                .claim_house_games(&self.instance, now_ms(), stale_before_ms, TAKE_AT_ONCE)
+                .await?;
+            let full = claims.len() as u32 == TAKE_AT_ONCE;
+            for claim in claims {
+                if self.lock_playing().contains(&claim.game_id) {
+                    continue;
+                }
+                match self.resume(&claim).await {
+                    Ok(()) => {}
+                    Err(reason) => {
+                        tracing::warn!(game = %claim.game_id, %reason, "a house game cannot be taken over");
+                        self.store()
+                            .abandon_house(&claim.game_id, &self.instance)
+                            .await?;
+                    }
+                }
+            }
+            if !full {
+                return Ok(());
+            }
+        }
+    }
+
+    /// Starts playing claimed game `claim` from its stored moves, with a fresh move token
+    /// (tokens are never stored, and the old one is no longer anybody's).
+    async fn resume(self: &Arc<Self>, claim: &HouseClaim) -> Result<(), String> {
+        let id = &claim.game_id;
+        let Some((record, moves)) = self
+            .store()
+            .load_game(id)
+            .await
+            .map_err(|e| e.to_string())?
+        else {
+            return Err("the game is gone".into());
+        };
+        if record.status != GameStatus::Running {
+            return Ok(());
+        }
+        let player = HousePlayer::from_stored(&claim.house, &record.spec())?;
+        let Some(token) = self
+            .live
+            .reissue_token(id)
+            .await
+            .map_err(|e| e.to_string())?
+        else {
+            return Err("the game is gone".into());
+        };
+        let from = Stored {
+            requests: moves.len() as u64,
+            applied: moves.iter().map(|m| m.applied).sum(),
+        };
+        tracing::info!(game = %id, requests = from.requests, "taking over a house game");
+        self.spawn(player, id.clone(), token, from);
+        Ok(())
+    }
+
+    /// Plays game `id` with `player` from `from`, renewing the lease, in a task of its own,
+    /// until the game ends, the lease is lost or the server stops.
+    fn spawn(self: &Arc<Self>, player: HousePlayer, id: String, token: String, from: Stored) {
+        if !self.lock_playing().insert(id.clone()) {
+            return;
+        }
+        let this = self.clone();
+        self.tasks.spawn(async move {
+            let renew = async {
+                loop {
+                    tokio::time::sleep(RENEW).await;
+                    match this.store().renew_house(&id, &this.instance, now_ms()).await {
+                        Ok(true) => {}
+                        Ok(false) => return,
+                        // Kept playing: the next renewal may get through, and if the lease goes
+                        // stale meanwhile the instance that takes over is refused our moves.
+                        Err(e) => tracing::warn!(game = %id, error = %e, "a house lease was not renewed"),
+                    }
+                }
+            };
+            tokio::select! {
+                reason = player.play(&this.live, &id, &token, from) => {
+                    if let Some(reason) = reason {
+                        tracing::info!(game = %id, %reason, "a house game stopped before its end");
+                        if let Err(e) = this.store().abandon_house(&id, &this.instance).await {
+                            tracing::warn!(game = %id, error = %e, "a stopped house game was not given up");
+                        }
+                    }
+                }
+                () = renew => {
+                    tracing::info!(game = %id, "another instance took this house game over");
+                }
+                () = this.shutdown.cancelled() => {}
+            }
+            this.lock_playing().remove(&id);
+        });
+    }
+
+    /// Waits for the players to stop (after `shutdown`), then hands this instance's games
+    /// back, so that another instance takes them over at once.
+    pub async fn close(&self) {
+        self.tasks.close();
+        self.tasks.wait().await;
+        if let Err(e) = self.store().release_house_games(&self.instance).await {
+            tracing::warn!(error = %e, "the house games were not handed back");
         }
     }
 }

@@ -85,7 +85,10 @@ pub async fn run_with_ready(
         config.limits.tournament_games_at_once,
     );
     tournaments.resume_all().await?;
+    let house = house::HouseGames::new(live.clone(), shutdown_token.clone());
+    house.resume_all().await;
     let state = http::AppState {
+        house: house.clone(),
         live,
         shutdown: shutdown_token,
         sockets: TaskTracker::new(),
@@ -127,6 +130,7 @@ pub async fn run_with_ready(
     sockets.close();
     sockets.wait().await;
     tournaments.close().await;
+    house.close().await;
     store.close().await;
     Ok(())
 }

@@ -161,13 +161,10 @@ async fn create_game(
         body["house"] = json!({
             "strategy": req.house, "pace_ms": req.pace_ms.unwrap_or(0),
         });
-        player.spawn(
-            state.live.clone(),
-            created.id.clone(),
-            created.token,
-            &state.sockets,
-            state.shutdown.clone(),
-        );
+        state
+            .house
+            .start(player, created.id.clone(), created.token)
+            .await?;
     }
     let mut response = (StatusCode::CREATED, axum::Json(body)).into_response();
     if let Ok(v) = HeaderValue::from_str(&location) {

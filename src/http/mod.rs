@@ -53,6 +53,8 @@ pub struct AppState {
     pub sockets: TaskTracker,
     /// The tournaments and their runners.
     pub tournaments: Arc<crate::tournament::Tournaments>,
+    /// The games the server plays itself.
+    pub house: Arc<crate::house::HouseGames>,
     /// What one client may do.
     pub limits: limits::Limits,
     /// Whether `/metrics` is served with the API (else on an address of its own).

@@ -5,10 +5,29 @@
 //! operations: SQLite (a local file, the default) and PostgreSQL (a server several instances can
 //! share); [`Store::open`] picks one by the URL's scheme.
 
+/// Runs `$body` with `$pool` bound to the backend's pool: the body is compiled once per
+/// backend, so the same query text serves both.
+macro_rules! with_pool {
+    ($store:expr, $pool:ident => $body:expr) => {
+        match $store {
+            Store::Sqlite(s) => {
+                let $pool = &s.pool;
+                $body
+            }
+            Store::Postgres(s) => {
+                let $pool = &s.pool;
+                $body
+            }
+        }
+    };
+}
+
+mod house;
 mod postgres;
 mod sqlite;
 pub mod tournaments;
 
+pub use house::HouseClaim;
 pub use postgres::PostgresStore;
 pub use sqlite::SqliteStore;
 

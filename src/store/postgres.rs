@@ -33,6 +33,11 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
         "game versions",
         include_str!("../../migrations/postgres/0003_game_versions.sql"),
     ),
+    (
+        4,
+        "house games",
+        include_str!("../../migrations/postgres/0004_house_games.sql"),
+    ),
 ];
 
 /// The most games' appends one group commit takes.

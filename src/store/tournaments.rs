@@ -106,23 +106,6 @@ pub struct GameOutcome {
     pub result: Option<Value>,
 }
 
-/// Runs `$body` with `$pool` bound to the backend's pool: the body is compiled once per
-/// backend, so the same query text serves both.
-macro_rules! with_pool {
-    ($store:expr, $pool:ident => $body:expr) => {
-        match $store {
-            Store::Sqlite(s) => {
-                let $pool = &s.pool;
-                $body
-            }
-            Store::Postgres(s) => {
-                let $pool = &s.pool;
-                $body
-            }
-        }
-    };
-}
-
 fn tgame<'r, R>(row: &'r R) -> Result<TournamentGame, StoreError>
 where
     R: sqlx::Row,

@@ -121,6 +121,54 @@ async fn a_paced_house_game_sends_one_move_a_request_and_a_line_game_plays_too()
     app.stop().await;
 }
 
+/// Polls game `id` until `done` holds for its snapshot (at most 60 s); the snapshot.
+async fn wait_for(app: &TestApp, id: &str, done: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let (st, _, snap) = app.get(&format!("/v1/games/{id}")).await;
+        assert_eq!(st, 200, "{snap}");
+        if done(&snap) {
+            return snap;
+        }
+        assert!(Instant::now() < deadline, "{id}: waited 60 s: {snap}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+#[tokio::test]
+async fn a_house_game_goes_on_from_its_stored_moves_when_its_server_restarts() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("house.db");
+    let params = json!({"cells": 40, "seed": 11});
+    let app = TestApp::start_on(db.clone()).await;
+    let (st, _, created) = app
+        .call(
+            Method::POST,
+            "/v1/games",
+            Some(json!({"adversary": "grid/random@1", "params": params,
+                        "house": "smartdfs", "pace_ms": 10})),
+            None,
+        )
+        .await;
+    assert_eq!(st, 201, "{created}");
+    let id = created["id"].as_str().unwrap().to_string();
+    let before = wait_for(&app, &id, |s| s["seq"].as_u64() >= Some(5)).await;
+    assert_eq!(before["status"], "running", "{before}");
+    app.stop().await;
+
+    // A new server on the same file takes the game over where it stood.
+    let app = TestApp::start_on(db).await;
+    let after = wait_for(&app, &id, |s| s["status"] != "running").await;
+    assert_eq!(after["status"], "finished", "{after}");
+    let (st, _, result) = app.get(&format!("/v1/games/{id}/result")).await;
+    assert_eq!(st, 200, "{result}");
+    // One move a request throughout, none sent twice, and the game SmartDFS plays alone.
+    let (steps, _) = in_process(&params, &mut SmartDfs::new());
+    assert_eq!(result["steps"].as_u64(), Some(steps), "{result}");
+    assert_eq!(after["seq"].as_u64(), Some(steps), "{after}");
+    app.stop().await;
+}
+
 #[tokio::test]
 async fn house_requests_that_cannot_be_played_say_what_is_accepted() {
     let app = TestApp::start().await;

@@ -432,6 +432,69 @@ async fn three_instances_serve_websockets_and_lose_nothing_when_one_is_killed() 
     .await;
 }
 
+/// The snapshot of game `id` from `url` once `done` holds for it (at most `secs`).
+async fn snapshot_when(url: &str, id: &str, secs: u64, done: impl Fn(&Value) -> bool) -> Value {
+    let http = lowerbound_client::http_client();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(secs);
+    loop {
+        let (st, snap) = call(
+            &http,
+            reqwest::Method::GET,
+            format!("{url}/v1/games/{id}"),
+            None,
+            None,
+        )
+        .await;
+        assert_eq!(st, 200, "{snap}");
+        if done(&snap) {
+            return snap;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "{id}: waited {secs} s: {snap}"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+}
+
+#[tokio::test]
+async fn a_house_game_goes_on_on_another_instance_when_its_own_is_killed() {
+    with_schema(
+        "a_house_game_goes_on_on_another_instance_when_its_own_is_killed",
+        |url| async move {
+            let (mut children, urls) = instances(&url, 2).await;
+            let http = lowerbound_client::http_client();
+            let params = json!({"cells": 60, "seed": 3});
+            let (st, created) = call(
+                &http,
+                reqwest::Method::POST,
+                format!("{}/v1/games", urls[0]),
+                Some(&json!({"adversary": "grid/random@1", "params": params,
+                             "house": "dfs", "pace_ms": 20})),
+                None,
+            )
+            .await;
+            assert_eq!(st, 201, "{created}");
+            let id = created["id"].as_str().unwrap().to_string();
+            let before = snapshot_when(&urls[1], &id, 30, |s| s["seq"].as_u64() >= Some(5)).await;
+            assert_eq!(before["status"], "running", "{before}");
+            // Killed, not stopped: its lease is not handed back and must go stale.
+            children[0].start_kill().unwrap();
+            children[0].wait().await.unwrap();
+            let after = snapshot_when(&urls[1], &id, 60, |s| s["status"] != "running").await;
+            assert_eq!(after["status"], "finished", "{after}");
+            // The game DFS plays alone, one move a request, none sent twice.
+            let setup = lowerbound::game::adversary::grid_setup("grid/random@1", &params).unwrap();
+            let mut game = lowerbound::game::grid::GridGame::new(setup.adversary, u64::MAX);
+            lowerbound::strategy::play_grid(&mut game, &mut lowerbound::strategy::Dfs::new());
+            let steps = game.state().steps;
+            assert_eq!(after["steps"].as_u64(), Some(steps), "{after}");
+            assert_eq!(after["seq"].as_u64(), Some(steps), "{after}");
+        },
+    )
+    .await;
+}
+
 #[tokio::test]
 async fn a_second_server_on_a_served_sqlite_file_is_refused() {
     let dir = tempfile::tempdir().unwrap();

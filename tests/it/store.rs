@@ -42,6 +42,7 @@ for_every_backend!(
     a_duplicate_seq_is_refused_and_changes_nothing,
     a_move_for_an_unknown_game_is_refused,
     appends_committed_together_are_answered_each_on_its_own,
+    house_leases_go_to_one_instance_and_come_back_when_stale_or_released,
     an_unknown_game_is_none,
     odd_and_long_ids_are_kept_apart_exactly,
     reopening_keeps_everything_and_migrates_nothing_twice,
@@ -323,6 +324,88 @@ async fn appends_committed_together_are_answered_each_on_its_own(url: String) {
         }
     }
     assert!(store.load_game("ghost0").await.unwrap().is_none());
+    store.close().await;
+}
+
+async fn house_leases_go_to_one_instance_and_come_back_when_stale_or_released(url: String) {
+    let store = open(&url).await;
+    let house = json!({"strategy": "dfs", "pace_ms": 0});
+    for g in 0..10 {
+        let id = format!("h{g}");
+        store.create_game(&game(&id)).await.unwrap();
+        store.set_house(&id, &house, "a", 1_000).await.unwrap();
+    }
+    store.create_game(&game("plain")).await.unwrap();
+    let ids = |claims: &[lowerbound::store::HouseClaim]| {
+        let mut v: Vec<String> = claims.iter().map(|c| c.game_id.clone()).collect();
+        v.sort();
+        v
+    };
+    // Nothing is stale yet.
+    assert!(
+        store
+            .claim_house_games("b", 2_000, 1_000, 100)
+            .await
+            .unwrap()
+            .is_empty()
+    );
+    // Four instances at once, three games each at most: every game to exactly one of them.
+    let claims = futures_util::future::join_all(
+        ["b", "c", "d", "e"].map(|i| store.claim_house_games(i, 50_000, 40_000, 3)),
+    )
+    .await;
+    let mut all: Vec<String> = Vec::new();
+    for c in claims {
+        let c = c.unwrap();
+        assert!(c.len() <= 3);
+        assert!(c.iter().all(|c| c.house == house), "{c:?}");
+        all.extend(ids(&c));
+    }
+    // Any a claim skipped (locked by another at that moment) go to the next.
+    all.extend(ids(&store
+        .claim_house_games("f", 50_000, 40_000, 100)
+        .await
+        .unwrap()));
+    all.sort();
+    let expected: Vec<String> = {
+        let mut v: Vec<String> = (0..10).map(|g| format!("h{g}")).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(all, expected, "each house game claimed once");
+    // The lease moved: the old holder cannot renew it, the new one can.
+    let holder = |id: &str| {
+        let store = store.clone();
+        let id = id.to_string();
+        async move {
+            for i in ["b", "c", "d", "e", "f"] {
+                if store.renew_house(&id, i, 60_000).await.unwrap() {
+                    return i;
+                }
+            }
+            panic!("{id} has no holder");
+        }
+    };
+    assert!(!store.renew_house("h0", "a", 60_000).await.unwrap());
+    let h0 = holder("h0").await;
+    // Handed back, the holder's games are claimable at once.
+    store.release_house_games(h0).await.unwrap();
+    let back = store.claim_house_games("g", 60_001, 1, 100).await.unwrap();
+    assert!(ids(&back).contains(&"h0".to_string()), "{back:?}");
+    // A game given up is never claimed again; an ended one neither.
+    store.abandon_house("h0", "g").await.unwrap();
+    store
+        .append_move("h1", &mv(0, "E"), Some(&finished(1)))
+        .await
+        .unwrap();
+    let rest = store
+        .claim_house_games("z", 70_000, i64::MAX, 100)
+        .await
+        .unwrap();
+    let rest = ids(&rest);
+    assert_eq!(rest.len(), 8, "{rest:?}");
+    assert!(!rest.contains(&"h0".to_string()) && !rest.contains(&"h1".to_string()));
+    assert!(!rest.contains(&"plain".to_string()));
     store.close().await;
 }
 

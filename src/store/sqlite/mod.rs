@@ -70,6 +70,11 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
         "health",
         include_str!("../../../migrations/sqlite/0004_health.sql"),
     ),
+    (
+        5,
+        "house games",
+        include_str!("../../../migrations/sqlite/0005_house_games.sql"),
+    ),
 ];
 
 /// Games in an SQLite file.
