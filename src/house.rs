@@ -185,7 +185,8 @@ pub struct HouseGames {
     playing: Mutex<HashSet<String>>,
 }
 
-fn now_ms() -> i64 {
+/// Now, in unix milliseconds: the clock of leases (house games' and tournament claims').
+pub(crate) fn now_ms() -> i64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_millis() as i64)

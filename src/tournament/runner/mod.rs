@@ -13,6 +13,7 @@ use super::spec::{EntrantKind, TournamentSpec};
 use super::webhook::{WebhookCaller, WebhookRequest};
 use crate::client::strategy_for;
 use crate::game::engine::{Game, GameStatus};
+use crate::house::now_ms;
 use crate::live::{CreateError, LiveGames, MoveError, MoveReply};
 use crate::store::tournaments::{
     Claimant, EntrantRecord, Progress, TournamentGame, TournamentRecord,
@@ -108,13 +109,6 @@ fn new_token() -> String {
     let mut bytes = [0u8; 24];
     rand::rng().fill_bytes(&mut bytes);
     hex::encode(bytes)
-}
-
-fn now_ms() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_millis() as i64)
-        .unwrap_or(0)
 }
 
 fn parse_spec(record: &TournamentRecord) -> Result<TournamentSpec, StoreError> {
