@@ -268,7 +268,7 @@ impl HouseGames {
                 if self.lock_playing().contains(&claim.game_id) {
                     continue;
                 }
-                match self.resume(&claim).await {
+                match self.resume(&claim).await? {
                     Ok(()) => {}
                     Err(reason) => {
                         tracing::warn!(game = %claim.game_id, %reason, "a house game cannot be taken over");
@@ -285,28 +285,26 @@ impl HouseGames {
     }
 
     /// Starts playing claimed game `claim` from its stored moves, with a fresh move token
-    /// (tokens are never stored, and the old one is no longer anybody's).
-    async fn resume(self: &Arc<Self>, claim: &HouseClaim) -> Result<(), String> {
+    /// (tokens are never stored, and the old one is no longer anybody's). `Ok(Err(reason))`
+    /// when the game cannot be played on (it is given up); a store error leaves the claim to
+    /// go stale and be tried again.
+    async fn resume(
+        self: &Arc<Self>,
+        claim: &HouseClaim,
+    ) -> Result<Result<(), String>, StoreError> {
         let id = &claim.game_id;
-        let Some((record, moves)) = self
-            .store()
-            .load_game(id)
-            .await
-            .map_err(|e| e.to_string())?
-        else {
-            return Err("the game is gone".into());
+        let Some((record, moves)) = self.store().load_game(id).await? else {
+            return Ok(Err("the game is gone".into()));
         };
         if record.status != GameStatus::Running {
-            return Ok(());
+            return Ok(Ok(()));
         }
-        let player = HousePlayer::from_stored(&claim.house, &record.spec())?;
-        let Some(token) = self
-            .live
-            .reissue_token(id)
-            .await
-            .map_err(|e| e.to_string())?
-        else {
-            return Err("the game is gone".into());
+        let player = match HousePlayer::from_stored(&claim.house, &record.spec()) {
+            Ok(p) => p,
+            Err(reason) => return Ok(Err(reason)),
+        };
+        let Some(token) = self.live.reissue_token(id).await? else {
+            return Ok(Err("the game is gone".into()));
         };
         let from = Stored {
             requests: moves.len() as u64,
@@ -314,7 +312,7 @@ impl HouseGames {
         };
         tracing::info!(game = %id, requests = from.requests, "taking over a house game");
         self.spawn(player, id.clone(), token, from);
-        Ok(())
+        Ok(Ok(()))
     }
 
     /// Plays game `id` with `player` from `from`, renewing the lease, in a task of its own,

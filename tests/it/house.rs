@@ -23,21 +23,10 @@ async fn house_game(app: &TestApp, body: Value) -> (Value, Value) {
     );
     assert_eq!(created["house"]["strategy"], body["house"]);
     let id = created["id"].as_str().unwrap().to_string();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let (st, _, snap) = app.get(&format!("/v1/games/{id}")).await;
-        assert_eq!(st, 200, "{snap}");
-        if snap["status"] != "running" {
-            let (st, _, result) = app.get(&format!("/v1/games/{id}/result")).await;
-            assert_eq!(st, 200, "{result}");
-            return (snap, result);
-        }
-        assert!(
-            Instant::now() < deadline,
-            "{body}: still running after 60 s: {snap}"
-        );
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
+    let snap = wait_for(app, &id, |s| s["status"] != "running").await;
+    let (st, _, result) = app.get(&format!("/v1/games/{id}/result")).await;
+    assert_eq!(st, 200, "{result}");
+    (snap, result)
 }
 
 /// The steps of `strategy` on the same game played in process, and the game's polygon.
