@@ -162,3 +162,69 @@ fn hunt_finds_a_worst_polygon_for_dfs_that_the_server_certifies() {
     server.kill().unwrap();
     let _ = server.wait();
 }
+
+/// `hunt --exec`: a program (the Python DFS bot, over the bridge) is hunted on games of a
+/// server the hunt starts for itself, then replayed on the server given; what it finds is a
+/// DFS worst case (2C - 2 steps). `--method exact` proves the worst polygon of a box and
+/// refuses a program with the reason.
+#[test]
+fn hunt_takes_a_program_and_proves_the_worst_of_a_box() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut server, url) = serve(dir.path());
+    let bot = format!(
+        "python3 {}/clients/python/examples/bridge_dfs.py",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let run = |args: &[&str]| {
+        let out = Command::new(BIN).arg("hunt").args(args).output().unwrap();
+        (
+            out.status.success(),
+            serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap_or_default(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let (ok, found, stderr) = run(&[
+        "--exec", &bot, "--cells", "16", "--games", "25", "--seed", "3", "--json",
+    ]);
+    assert!(ok, "{stderr}");
+    let cells = found["cells"].as_u64().unwrap();
+    assert_eq!(found["steps"].as_u64(), Some(2 * cells - 2), "{found}");
+    assert_eq!(
+        found["game"],
+        serde_json::Value::Null,
+        "no server was given"
+    );
+    let (ok, replayed, stderr) = run(&[
+        "--exec", &bot, "--cells", "16", "--games", "25", "--seed", "3", "--json", "--server", &url,
+    ]);
+    assert!(ok, "{stderr}");
+    assert_eq!(
+        replayed["rows"], found["rows"],
+        "the same seed, the same polygon"
+    );
+    assert_eq!(replayed["game"]["ratio"]["num"], found["ratio"]["num"]);
+
+    // A program that dies is named with the polygon it could not play.
+    let (ok, _, stderr) = run(&["--exec", "exit 3", "--games", "2"]);
+    assert!(!ok);
+    assert!(stderr.contains("could not play the polygon"), "{stderr}");
+
+    let (ok, exact, stderr) = run(&[
+        "--strategy",
+        "dfs",
+        "--method",
+        "exact",
+        "--box",
+        "3x4",
+        "--json",
+    ]);
+    assert!(ok, "{stderr}");
+    assert_eq!(exact["exact"]["proven_worst"], true, "{exact}");
+    assert!(exact["exact"]["polygons"].as_u64().unwrap() > 100);
+    let (ok, _, stderr) = run(&["--exec", &bot, "--method", "exact", "--box", "3x3"]);
+    assert!(!ok && stderr.contains("bundled strategy"), "{stderr}");
+    let (ok, _, stderr) = run(&["--strategy", "dfs", "--method", "exact"]);
+    assert!(!ok && stderr.contains("--box"), "{stderr}");
+    server.kill().unwrap();
+    let _ = server.wait();
+}

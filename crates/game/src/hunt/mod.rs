@@ -19,6 +19,10 @@
 //! Everything is determined by the [`HuntSpec`] (its seed and its budget in games): the same
 //! spec finds the same polygon.
 
+mod exact;
+
+pub use exact::{BoxHunt, BoxReport, MAX_BOX_CELLS};
+
 use crate::adversary::map::{GridMap, MapAdversary};
 use crate::grid::generate::{default_start, keeps_simple, random_simple_polygon};
 use crate::grid::{Cell, GridGame, GridStatus, Polygon};
@@ -103,41 +107,101 @@ pub enum HuntError {
     /// The polygons asked for cannot exist.
     #[error("{0}")]
     Impossible(String),
+    /// The player could not play a polygon: the reason, and the polygon's rows.
+    #[error("the strategy could not play the polygon {rows:?}: {reason}")]
+    Player {
+        /// Why (the player's own words).
+        reason: String,
+        /// The polygon, as `grid/map@1` rows.
+        rows: Vec<String>,
+    },
 }
 
-/// Scores `polygon` from `start` against `strategy_name` (seeded with `seed` where the
-/// strategy draws): `None` if OPT is not proven, or the strategy did not finish (it stopped,
-/// made an illegal move, or ran past its step limit).
+/// Who plays the hunt's games: the strategy whose worst polygon is hunted. The bundled
+/// strategies play in process ([`Bundled`]); the command line adds programs and servers.
+pub trait Player: Send {
+    /// The strategy's steps to explore `polygon` from `start` and return there: `Ok(None)`
+    /// when it did not finish (it stopped, or ran past a step cap), `Err` with the reason
+    /// when it cannot play on (a program that crashed, a server that is gone): the hunt then
+    /// stops and says so, naming the polygon.
+    fn steps(&mut self, polygon: &Polygon, start: Cell) -> Result<Option<u64>, String>;
+}
+
+/// A bundled grid strategy as the hunt's player, seeded with `seed` where it draws.
+#[derive(Clone, Debug)]
+pub struct Bundled {
+    name: String,
+    seed: u64,
+}
+
+impl Bundled {
+    /// The bundled strategy `name`, or why there is none.
+    pub fn new(name: &str, seed: u64) -> Result<Bundled, HuntError> {
+        match strategy::grid_strategy(name, seed) {
+            Some(_) => Ok(Bundled {
+                name: name.to_string(),
+                seed,
+            }),
+            None => Err(HuntError::UnknownStrategy(name.to_string())),
+        }
+    }
+}
+
+impl Player for Bundled {
+    fn steps(&mut self, polygon: &Polygon, start: Cell) -> Result<Option<u64>, String> {
+        // The game `grid/map@1` plays on these rows, built from the polygon directly.
+        let (map, at) = GridMap::from_polygon(polygon, start);
+        let Ok(adversary) = MapAdversary::new(map, at) else {
+            return Ok(None);
+        };
+        // A step cap only against a strategy that loops: the bundled ones finish within a
+        // few times C steps, and `random` within its walk budget and a greedy finish.
+        let limit = 64 * polygon.len() as u64 + strategy::RANDOM_WALK_BUDGET;
+        let mut game = GridGame::new(adversary, limit);
+        let mut strategy =
+            strategy::grid_strategy(&self.name, self.seed).expect("checked in Bundled::new");
+        let finished = play_grid(&mut game, strategy.as_mut()) == GridStatus::Finished;
+        Ok(finished.then(|| game.state().steps))
+    }
+}
+
+/// Scores `polygon` from `start` against the bundled `strategy_name` (seeded with `seed`
+/// where the strategy draws): `None` if OPT is not proven, or the strategy did not finish
+/// (it stopped, made an illegal move, or ran past its step limit).
 pub fn score(polygon: &Polygon, start: Cell, strategy_name: &str, seed: u64) -> Option<Scored> {
-    // The game `grid/map@1` plays on these rows, built from the polygon directly.
-    let (map, at) = GridMap::from_polygon(polygon, start);
-    let adversary = MapAdversary::new(map, at).ok()?;
-    // A step cap only against a strategy that loops: the bundled ones finish within a few
-    // times C steps, and `random` within its walk budget and a greedy finish.
-    let limit = 64 * polygon.len() as u64 + strategy::RANDOM_WALK_BUDGET;
-    let mut game = GridGame::new(adversary, limit);
-    let mut strategy = strategy::grid_strategy(strategy_name, seed)?;
-    if play_grid(&mut game, strategy.as_mut()) != GridStatus::Finished {
-        return None;
-    }
-    let steps = game.state().steps;
-    let certificate = offline::certify_opt(polygon, start).ok()?;
+    let mut player = Bundled::new(strategy_name, seed).ok()?;
+    score_with(&mut player, polygon, start).ok().flatten()
+}
+
+/// Scores `polygon` from `start` against `player`: `Ok(None)` if OPT is not proven or the
+/// player did not finish, `Err` if the player cannot play on.
+pub fn score_with(
+    player: &mut dyn Player,
+    polygon: &Polygon,
+    start: Cell,
+) -> Result<Option<Scored>, String> {
+    let Some(steps) = player.steps(polygon, start)? else {
+        return Ok(None);
+    };
+    let Ok(certificate) = offline::certify_opt(polygon, start) else {
+        return Ok(None);
+    };
     if !certificate.exact || certificate.length == 0 {
-        return None;
+        return Ok(None);
     }
-    Some(Scored {
+    Ok(Some(Scored {
         polygon: polygon.clone(),
         start,
         steps,
         opt: certificate.length,
         ratio: Ratio::of_counts(steps, certificate.length),
-    })
+    }))
 }
 
 /// A hunt in progress: call [`Hunt::run`] with a budget, or [`Hunt::step`] one game at a time.
-#[derive(Debug)]
 pub struct Hunt {
     spec: HuntSpec,
+    player: Box<dyn Player>,
     rng: Pcg64,
     games: u64,
     best: Option<Scored>,
@@ -150,6 +214,16 @@ pub struct Hunt {
     seeding: u32,
 }
 
+impl std::fmt::Debug for Hunt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Hunt")
+            .field("spec", &self.spec)
+            .field("games", &self.games)
+            .field("best", &self.best)
+            .finish_non_exhaustive()
+    }
+}
+
 /// Games without improvement after which the local search starts from a fresh polygon.
 const RESTART_AFTER: u64 = 200;
 
@@ -160,11 +234,14 @@ const SEEDS_PER_RUN: u32 = 20;
 const PROPOSALS_PER_GAME: usize = 20;
 
 impl Hunt {
-    /// A hunt for `spec`, or why it cannot run.
+    /// A hunt for `spec` against its bundled strategy, or why it cannot run.
     pub fn new(spec: HuntSpec) -> Result<Hunt, HuntError> {
-        if strategy::grid_strategy(&spec.strategy, 0).is_none() {
-            return Err(HuntError::UnknownStrategy(spec.strategy.clone()));
-        }
+        let player = Bundled::new(&spec.strategy, spec.seed)?;
+        Hunt::with_player(spec, Box::new(player))
+    }
+
+    /// A hunt for `spec` whose games `player` plays (`spec.strategy` is then only its name).
+    pub fn with_player(spec: HuntSpec, player: Box<dyn Player>) -> Result<Hunt, HuntError> {
         if spec.max_cells < 2 {
             return Err(HuntError::Impossible(
                 "a polygon to hunt on needs at least 2 cells".into(),
@@ -180,6 +257,7 @@ impl Hunt {
         Ok(Hunt {
             rng: Pcg64::seed_from_u64(spec.seed),
             spec,
+            player,
             games: 0,
             best: None,
             current: None,
@@ -210,17 +288,24 @@ impl Hunt {
         self.games >= self.spec.games
     }
 
-    /// Scores one more polygon (one game of the strategy).
-    pub fn step(&mut self) {
+    /// Scores one more polygon (one game of the strategy); an error when the player cannot
+    /// play on.
+    pub fn step(&mut self) -> Result<(), HuntError> {
         self.games += 1;
         self.last = None;
         // Proposals that leave the family or the limits, or whose OPT is not proven, are not
         // games: a few are tried in their place, boundedly, so a hunt in a box too tight for
         // its moves still ends.
-        let scored = (0..PROPOSALS_PER_GAME).find_map(|_| self.propose());
+        let mut scored = None;
+        for _ in 0..PROPOSALS_PER_GAME {
+            scored = self.propose()?;
+            if scored.is_some() {
+                break;
+            }
+        }
         let Some(scored) = scored else {
             self.stalled += 1;
-            return;
+            return Ok(());
         };
         // A change that does not lower the ratio is kept; a worse one now and then, so that a
         // run can leave a local maximum.
@@ -240,11 +325,12 @@ impl Hunt {
         if keep {
             self.current = Some(scored);
         }
+        Ok(())
     }
 
     /// One polygon proposed and scored: a fresh one (random sampling, the first game, or a
     /// run that has stalled), else one change to the current polygon.
-    fn propose(&mut self) -> Option<Scored> {
+    fn propose(&mut self) -> Result<Option<Scored>, HuntError> {
         if self.current.is_none() || self.stalled >= RESTART_AFTER {
             // A run starts from the worst of a few fresh polygons.
             self.stalled = 0;
@@ -253,28 +339,32 @@ impl Hunt {
         }
         let polygon = if self.spec.method == Method::Random || self.seeding > 0 {
             self.seeding = self.seeding.saturating_sub(1);
-            self.fresh()?
+            self.fresh()
         } else {
             let current = self.current.as_ref().expect("a current polygon");
-            self.neighbour(&current.polygon.clone())?
+            self.neighbour(&current.polygon.clone())
         };
-        score(
-            &polygon,
-            default_start(&polygon),
-            &self.spec.strategy,
-            self.spec.seed,
-        )
+        let Some(polygon) = polygon else {
+            return Ok(None);
+        };
+        play(self.player.as_mut(), &polygon)
     }
 
     /// Scores polygons until the budget of games is spent or `keep_going` says stop (it is
     /// asked before every game), then shrinks the worst one found. Returns it (if any polygon
-    /// scored) and the games played.
-    pub fn run(mut self, mut keep_going: impl FnMut(&Hunt) -> bool) -> (Option<Scored>, u64) {
+    /// scored) and the games played, or why the player could not play on.
+    pub fn run(
+        mut self,
+        mut keep_going: impl FnMut(&Hunt) -> bool,
+    ) -> Result<(Option<Scored>, u64), HuntError> {
         while !self.done() && keep_going(&self) {
-            self.step();
+            self.step()?;
         }
-        let worst = self.best.take().map(|best| shrink(best, &self.spec));
-        (worst, self.games)
+        let worst = match self.best.take() {
+            Some(best) => Some(shrink_with(best, &self.spec, self.player.as_mut())?),
+            None => None,
+        };
+        Ok((worst, self.games))
     }
 
     /// A fresh random polygon of the family within the spec's limits.
@@ -377,9 +467,29 @@ fn clip_to_box(p: &Polygon, (rows, cols): (u32, u32)) -> Option<Polygon> {
     (component.len() >= 2 && component.is_simple()).then_some(component)
 }
 
+/// Scores `polygon` from its default start against `player`, the player's error named with
+/// the polygon.
+fn play(player: &mut dyn Player, polygon: &Polygon) -> Result<Option<Scored>, HuntError> {
+    score_with(player, polygon, default_start(polygon)).map_err(|reason| HuntError::Player {
+        reason,
+        rows: polygon.drawing(default_start(polygon)).rows,
+    })
+}
+
 /// The smallest polygon found from `best` by taking cells away, in a fixed order, while the
-/// ratio stays at least `best`'s: the same worst case, as few cells as it takes.
-pub fn shrink(best: Scored, spec: &HuntSpec) -> Scored {
+/// ratio stays at least `best`'s: the same worst case, as few cells as it takes. Against the
+/// spec's bundled strategy.
+pub fn shrink(best: Scored, spec: &HuntSpec) -> Result<Scored, HuntError> {
+    let mut player = Bundled::new(&spec.strategy, spec.seed)?;
+    shrink_with(best, spec, &mut player)
+}
+
+/// [`shrink`] against `player`.
+pub fn shrink_with(
+    best: Scored,
+    spec: &HuntSpec,
+    player: &mut dyn Player,
+) -> Result<Scored, HuntError> {
     let mut best = best;
     loop {
         let mut smaller = None;
@@ -392,7 +502,7 @@ pub fn shrink(best: Scored, spec: &HuntSpec) -> Scored {
             if !in_family {
                 continue;
             }
-            if let Some(s) = score(&cut, default_start(&cut), &spec.strategy, spec.seed)
+            if let Some(s) = play(player, &cut)?
                 && s.ratio >= best.ratio
             {
                 smaller = Some(s);
@@ -401,7 +511,7 @@ pub fn shrink(best: Scored, spec: &HuntSpec) -> Scored {
         }
         match smaller {
             Some(s) => best = s,
-            None => return best,
+            None => return Ok(best),
         }
     }
 }
@@ -439,6 +549,7 @@ mod tests {
                 }
                 true
             })
+            .unwrap()
             .0
             .expect("some polygon scored")
     }
@@ -523,7 +634,7 @@ mod tests {
         let p = Polygon::new(cells);
         let scored = score(&p, default_start(&p), "dfs", 0).unwrap();
         assert_eq!((scored.steps, scored.opt), (30, 20));
-        let small = shrink(scored.clone(), &spec);
+        let small = shrink(scored.clone(), &spec).unwrap();
         assert!(small.ratio >= scored.ratio);
         assert!(
             small.polygon.len() < p.len(),
