@@ -6,7 +6,7 @@ use super::problem::ApiError;
 use crate::game::adversary::SetupError;
 use crate::game::engine::GameStatus;
 use crate::game::engine::{FamilySnapshot, GameResult, Observation};
-use crate::live::{CreateError, MoveReply, MoveReplyBody, StopReply};
+use crate::live::{ClaimError, CreateError, MoveReply, MoveReplyBody, StopReply};
 use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -260,7 +260,11 @@ async fn create_game(
     let slot = state
         .live
         .claim_slot(super::limits::client_ip(&extensions))
-        .map_err(|e| ApiError::TooManyGames(e.to_string()))?;
+        .await
+        .map_err(|e| match e {
+            ClaimError::TooMany(e) => ApiError::TooManyGames(e.to_string()),
+            ClaimError::Store(e) => ApiError::from(e),
+        })?;
     let created = state
         .live
         .create_owned(

@@ -46,7 +46,7 @@ pub use requests::{
     IllegalMoveFields, IllegalReason, MoveReplyBody, StopReply, replay, stop_of_record, stop_record,
 };
 use slots::ClientCounts;
-pub use slots::{ClientSlot, TooManyGames};
+pub use slots::{ClaimError, ClientSlot, TooManyGames};
 
 /// A reply to a request of the move path, typed: the HTTP and WebSocket routes write its
 /// body (`src/http/`), in-process players (house games, tournaments) read it as it is. The
@@ -111,9 +111,6 @@ pub struct LiveGame {
     token_hash: [u8; 32],
     /// The last accepted request (`seq`, moves) and its reply.
     last: Option<(u64, Value, MoveReply)>,
-    /// The creating client's claim on one of its running games, given back when this game
-    /// leaves memory (it ended, or a store failure evicted it).
-    _slot: Option<ClientSlot>,
     /// The certificate of the final polygon, for a game whose polygon is fixed before the
     /// first move, filled by a blocking task while the game is played.
     certified_in_advance: Option<InAdvance>,
@@ -161,7 +158,7 @@ pub async fn expire_idle_games(
 pub struct LiveGames {
     store: Store,
     games: Mutex<HashMap<String, Arc<tokio::sync::Mutex<LiveGame>>>>,
-    /// Running games per client address (see [`LiveGames::claim_slot`]).
+    /// Creations in progress per client address (see [`LiveGames::claim_slot`]).
     client_games: ClientCounts,
     /// The most running games one address may have; 0: no limit.
     games_per_client: usize,
@@ -260,21 +257,37 @@ impl LiveGames {
     }
 
     /// Claims a place for one more running game of the client at `ip`, for
-    /// [`LiveGames::create_owned`]; `Ok(None)` when there is no limit or no address.
-    pub fn claim_slot(&self, ip: Option<IpAddr>) -> Result<Option<ClientSlot>, TooManyGames> {
+    /// [`LiveGames::create_owned`]: the running games the store holds for the address (created
+    /// on any instance) and the creations in progress here must leave room. `Ok(None)` when
+    /// there is no limit or no address.
+    ///
+    /// On one instance the limit is exact; instances creating games for one address at the
+    /// same moment can each pass it once (each counts the store before the others' games are
+    /// in it).
+    pub async fn claim_slot(&self, ip: Option<IpAddr>) -> Result<Option<ClientSlot>, ClaimError> {
         let (Some(ip), limit @ 1..) = (ip, self.games_per_client) else {
             return Ok(None);
         };
-        let mut counts = self.client_games.lock().unwrap_or_else(|e| e.into_inner());
-        let n = counts.entry(ip).or_insert(0);
-        if *n >= limit {
-            return Err(TooManyGames { limit });
+        // Counted in progress first, so that a concurrent claim here sees this one.
+        let slot = {
+            let mut counts = self.client_games.lock().unwrap_or_else(|e| e.into_inner());
+            *counts.entry(ip).or_insert(0) += 1;
+            ClientSlot {
+                ip,
+                counts: self.client_games.clone(),
+            }
+        };
+        let stored = self.store.count_running_games_of(&ip.to_string()).await?;
+        let in_progress = {
+            let counts = self.client_games.lock().unwrap_or_else(|e| e.into_inner());
+            counts.get(&ip).copied().unwrap_or(1) as u64
+        };
+        // `in_progress` includes this claim.
+        let running = stored + in_progress - 1;
+        if running >= limit as u64 {
+            return Err(TooManyGames { running, limit }.into());
         }
-        *n += 1;
-        Ok(Some(ClientSlot {
-            ip,
-            counts: self.client_games.clone(),
-        }))
+        Ok(Some(slot))
     }
 
     /// The store behind the registry.
@@ -295,7 +308,8 @@ impl LiveGames {
             .await
     }
 
-    /// [`LiveGames::create`], the game holding `slot` while it runs.
+    /// [`LiveGames::create`] for the client whose claim is `slot`, given back once the game is
+    /// stored (from then on the store counts it).
     pub async fn create_owned(
         &self,
         slot: Option<ClientSlot>,
@@ -358,8 +372,6 @@ impl LiveGames {
             result: result.map(Arc::new),
             token_hash,
             last: None,
-            // A game that ended at once holds no place.
-            _slot: slot.filter(|_| status == GameStatus::Running),
             certified_in_advance,
         };
         self.metrics.game_created(&created.adversary);

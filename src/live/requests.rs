@@ -311,7 +311,6 @@ pub fn replay(record: GameRecord, moves: &[MoveRecord]) -> Result<LiveGame, Stor
         result: None,
         token_hash: record.token_hash,
         last: None,
-        _slot: None,
         certified_in_advance: None,
     };
     replay_requests(&mut live, moves, record.result.as_ref()).map_err(corrupt)?;

@@ -1,14 +1,18 @@
 //! The running games each client address has, counted so that one client cannot hold more
-//! than its share: a [`ClientSlot`] is one game's place, given back when it is dropped.
+//! than its share. The count is the store's (the running games the address created, on any
+//! instance), so a game ended anywhere gives its place back everywhere; a [`ClientSlot`] is a
+//! creation in progress on this instance, counted beside the store's until its game is
+//! stored, so that concurrent creations from one address cannot pass the limit together.
 
 use std::collections::HashMap;
 use std::net::IpAddr;
 use std::sync::{Arc, Mutex};
 
-/// Running games per client address, shared by the registry and its [`ClientSlot`]s.
+/// Creations in progress per client address, shared by the registry and its [`ClientSlot`]s.
 pub(super) type ClientCounts = Arc<Mutex<HashMap<IpAddr, usize>>>;
 
-/// One running game counted against a client address; dropping it gives the place back.
+/// One creation in progress counted against a client address; dropped once its game is
+/// stored (from then on the store counts it) or refused.
 #[derive(Debug)]
 pub struct ClientSlot {
     pub(super) ip: IpAddr,
@@ -30,13 +34,26 @@ impl Drop for ClientSlot {
 /// A client already has as many running games as it may.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "this address already has {limit} running games, the most it may have: end one before \
-     creating another (finish it, or resign it with POST /v1/games/{{id}}/resign and its \
+    "this address already has {running} running games, and {limit} is the most it may have: \
+     end one before creating another (finish it, or resign it with POST /v1/games/{{id}}/resign and its \
      token; GET /v1/games?status=running lists this address's running games); a game with no \
      request for the server's idle timeout (--game-idle-timeout, 900 s by default) ends by \
      itself as abandoned"
 )]
 pub struct TooManyGames {
+    /// The running games the address has (and creations in progress).
+    pub running: u64,
     /// The limit.
     pub limit: usize,
+}
+
+/// Why a place for a new game could not be claimed.
+#[derive(Debug, thiserror::Error)]
+pub enum ClaimError {
+    /// The address has as many running games as it may.
+    #[error(transparent)]
+    TooMany(#[from] TooManyGames),
+    /// The store could not count them.
+    #[error(transparent)]
+    Store(#[from] crate::store::StoreError),
 }

@@ -278,6 +278,19 @@ impl Store {
         })
     }
 
+    /// How many running games the client at address `client` created (on any instance).
+    pub async fn count_running_games_of(&self, client: &str) -> Result<u64, StoreError> {
+        with_pool!(self, pool => {
+            let row = sqlx::query(
+                "SELECT COUNT(*) FROM games WHERE status = 'running' AND client = $1",
+            )
+            .bind(client)
+            .fetch_one(pool)
+            .await?;
+            Ok(sqlx::Row::try_get::<i64, _>(&row, 0)?.max(0) as u64)
+        })
+    }
+
     /// Appends an accepted move request, and the game's end if it ended with it, in one
     /// transaction: when this returns `Ok` the request is durable.
     pub async fn append_move(

@@ -43,6 +43,11 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
         "idle games",
         include_str!("../../migrations/postgres/0005_idle_games.sql"),
     ),
+    (
+        6,
+        "every ending, running games by client",
+        include_str!("../../migrations/postgres/0006_endings_and_running_games_by_client.sql"),
+    ),
 ];
 
 /// The most games' appends one group commit takes.

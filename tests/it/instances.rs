@@ -543,3 +543,96 @@ async fn a_second_server_on_a_served_sqlite_file_is_refused() {
         200
     );
 }
+
+/// The running-games limit is the store's count: games created on one instance count on the
+/// other, and a game that ends on either (resigned there, abandoned by whichever instance
+/// finds it idle) gives its place back on both.
+#[tokio::test]
+async fn an_address_s_running_games_are_counted_over_every_instance() {
+    with_schema(
+        "an_address_s_running_games_are_counted_over_every_instance",
+        |url| async move {
+            let mut children = Vec::new();
+            let mut urls = Vec::new();
+            for _ in 0..2 {
+                let (child, u) = start_server_process(
+                    &url,
+                    &[],
+                    &[
+                        "--requests-per-second",
+                        "0",
+                        "--live-games-per-client",
+                        "2",
+                        "--game-idle-timeout",
+                        "3",
+                    ],
+                )
+                .await
+                .unwrap();
+                children.push(child);
+                urls.push(u);
+            }
+            let http = lowerbound_client::http_client();
+            let post = reqwest::Method::POST;
+            let create = json!({"adversary": "grid/corridor-2@1", "params": {"q": 6}});
+            let new_game = |i: usize| {
+                call(
+                    &http,
+                    post.clone(),
+                    format!("{}/v1/games", urls[i]),
+                    Some(&create),
+                    None,
+                )
+            };
+            let (status, a) = new_game(0).await;
+            assert_eq!(status, 201, "{a}");
+            let (status, b) = new_game(1).await;
+            assert_eq!(status, 201, "{b}");
+            // Two running games, one on each instance: the third is refused on either.
+            for i in 0..2 {
+                let (status, refused) = new_game(i).await;
+                assert_eq!(status, 429, "instance {i}: {refused}");
+                assert_eq!(refused["code"], "too_many_games");
+                assert!(
+                    refused["detail"]
+                        .as_str()
+                        .unwrap()
+                        .contains("already has 2 running games"),
+                    "{refused}"
+                );
+            }
+            // The game created on instance 0 resigned on instance 1: its place comes back on 0.
+            let (status, resigned) = call(
+                &http,
+                post.clone(),
+                format!("{}/v1/games/{}/resign", urls[1], a["id"].as_str().unwrap()),
+                None,
+                a["token"].as_str(),
+            )
+            .await;
+            assert_eq!(status, 200, "{resigned}");
+            let (status, c) = new_game(0).await;
+            assert_eq!(status, 201, "{c}");
+            let (status, _) = new_game(1).await;
+            assert_eq!(status, 429);
+            // Nobody plays b or c: once they are abandoned, both instances take new games.
+            let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+            loop {
+                let (status, body) = new_game(1).await;
+                if status == 201 {
+                    break;
+                }
+                assert_eq!(status, 429, "{body}");
+                assert!(
+                    std::time::Instant::now() < deadline,
+                    "the idle games were not abandoned"
+                );
+                tokio::time::sleep(std::time::Duration::from_millis(500)).await;
+            }
+            let (status, body) = new_game(0).await;
+            assert_eq!(status, 201, "{body}");
+            drop(children);
+        },
+    )
+    .await;
+}

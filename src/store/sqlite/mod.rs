@@ -80,6 +80,11 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
         "idle games",
         include_str!("../../../migrations/sqlite/0006_idle_games.sql"),
     ),
+    (
+        7,
+        "running games by client",
+        include_str!("../../../migrations/sqlite/0007_running_games_by_client.sql"),
+    ),
 ];
 
 /// Games in an SQLite file.
