@@ -612,6 +612,37 @@ fn own_answers(op: &str, responses: &mut Map<String, Value>) {
     }
 }
 
+/// The request headers of a WebSocket opening handshake (RFC 6455, section 4.1), which the
+/// socket route needs: without them it answers 400 (a plain GET is not a WebSocket).
+fn handshake_headers() -> Vec<Value> {
+    let header = |name: &str, schema: Value, description: &str| {
+        json!({"name": name, "in": "header", "required": true, "schema": schema,
+               "description": description})
+    };
+    vec![
+        header(
+            "Connection",
+            json!({"type": "string", "pattern": "(^|[ ,])[Uu][Pp][Gg][Rr][Aa][Dd][Ee]($|[ ,])"}),
+            "A list holding the token `Upgrade`.",
+        ),
+        header(
+            "Upgrade",
+            json!({"type": "string", "pattern": "^[Ww][Ee][Bb][Ss][Oo][Cc][Kk][Ee][Tt]$"}),
+            "`websocket`.",
+        ),
+        header(
+            "Sec-WebSocket-Version",
+            json!({"type": "string", "enum": ["13"]}),
+            "The protocol's version, 13.",
+        ),
+        header(
+            "Sec-WebSocket-Key",
+            json!({"type": "string", "pattern": "^[A-Za-z0-9+/]{22}==$"}),
+            "16 random bytes in base64, which the 101 answers in `Sec-WebSocket-Accept`.",
+        ),
+    ]
+}
+
 /// Rewrites component `name`, an `allOf` of a reference to a union of objects (a flattened
 /// enum: `Place`, `FamilySnapshot`) and an object of its own, as the union of the merged
 /// objects, each a component named by `branches` in the union's order: the same bodies, in a
@@ -811,6 +842,7 @@ pub fn exact(mut doc: Value) -> Value {
                     // Without it the server answers 401: it is required.
                     p["required"] = json!(true);
                 }
+                params.extend(handshake_headers());
             }
             let responses = op["responses"].as_object_mut().expect("responses");
             // Every problem the handler declares gets the Problem schema.
