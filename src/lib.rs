@@ -17,6 +17,7 @@ pub mod certify;
 pub mod cli;
 pub mod house;
 pub mod http;
+pub mod hunts;
 pub mod live;
 pub mod metrics;
 pub mod render;
@@ -97,6 +98,13 @@ pub async fn run_with_ready(
     tournaments.resume_all().await?;
     let house = house::HouseGames::new(live.clone(), shutdown_token.clone());
     house.resume_all().await;
+    let hunts = hunts::Hunts::new(
+        live.clone(),
+        house.clone(),
+        shutdown_token.clone(),
+        config.limits.hunts_at_once,
+    );
+    hunts.resume_all().await;
     let expiry = config.limits.game_idle_timeout.map(|timeout| {
         tokio::spawn(live::expire_idle_games(
             live.clone(),
@@ -106,6 +114,7 @@ pub async fn run_with_ready(
     });
     let state = http::AppState {
         house: house.clone(),
+        hunts: hunts.clone(),
         live,
         shutdown: shutdown_token,
         sockets: TaskTracker::new(),
@@ -148,6 +157,7 @@ pub async fn run_with_ready(
     sockets.close();
     sockets.wait().await;
     tournaments.close().await;
+    hunts.close().await;
     house.close().await;
     if let Some(expiry) = expiry {
         let _ = expiry.await;

@@ -179,8 +179,13 @@ checks.positive_data_acceptance.expected-statuses = ["200"]
 include-operation-id = ["create_game", "create_tournament"]
 checks.positive_data_acceptance.expected-statuses = ["201"]
 
+# A hunt starts (202) unless as many as the server runs at once are running (429).
 [[operations]]
-include-operation-id = ["get_game", "get_picture", "get_picture_png", "get_replay", "get_tournament", "list_games", "get_leaderboard", "get_plot"]
+include-operation-id = "create_hunt"
+checks.positive_data_acceptance.expected-statuses = ["202", "429"]
+
+[[operations]]
+include-operation-id = ["get_game", "get_picture", "get_picture_png", "get_replay", "get_tournament", "list_games", "get_leaderboard", "get_plot", "get_hunt"]
 checks.positive_data_acceptance.expected-statuses = ["200", "404"]
 
 [[operations]]

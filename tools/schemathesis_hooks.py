@@ -362,6 +362,8 @@ def before_call(context, case, kwargs) -> None:
         _repair_create_game(case)
     elif operation_id == "create_tournament":
         _repair_create_tournament(case)
+    elif operation_id == "create_hunt":
+        _repair_create_hunt(case)
     elif operation_id in ("cancel_tournament", "next_game"):
         tournament = TOURNAMENTS.get((case.path_parameters or {}).get("id"))
         if tournament is not None:
@@ -535,6 +537,18 @@ def _repair_create_game(case) -> None:
     if isinstance(house, str) and house.startswith("geometric:") and model != "none":
         # `geometric:<f>` only for a line game without errors.
         body["house"] = "doubling"
+
+
+def _repair_create_hunt(case) -> None:
+    """The exact hunt searches a box of 2 to 49 cells (api/README.md)."""
+    if not _is_positive(case) or not isinstance(case.body, dict):
+        return
+    body = case.body
+    if body.get("method") != "exact":
+        return
+    box = body.get("box")
+    if not isinstance(box, dict) or not 2 <= box.get("rows", 0) * box.get("cols", 0) <= 49:
+        body["box"] = {"rows": 3, "cols": 3}
 
 
 def _repair_create_tournament(case) -> None:

@@ -550,8 +550,11 @@ fn links() -> Vec<(&'static str, &'static str, &'static str, Value)> {
         "NextGame": {"operationId": "next_game",
             "parameters": with_token("$response.body#/id", "$response.body#/entrants/0/token")},
     });
+    let hunt =
+        json!({"GetHunt": {"operationId": "get_hunt", "parameters": game("$response.body#/id")}});
     vec![
         ("/v1/games", "post", "201", created),
+        ("/v1/hunts", "post", "202", hunt),
         ("/v1/games/{id}/moves", "post", "200", moved.clone()),
         ("/v1/games/{id}/moves", "post", "422", moved),
         ("/v1/tournaments", "post", "201", tournament),
@@ -594,6 +597,22 @@ fn own_answers(op: &str, responses: &mut Map<String, Value>) {
                 true,
             );
         }
+        "create_hunt" => {
+            add_codes(
+                responses,
+                "429",
+                "too_many_hunts: as many hunts as the server runs at once are running",
+                &["too_many_hunts"],
+                true,
+            );
+        }
+        "get_hunt" => add_codes(
+            responses,
+            "404",
+            "hunt_not_found",
+            &["hunt_not_found"],
+            false,
+        ),
         "game_socket" => add_codes(
             responses,
             "400",

@@ -43,6 +43,9 @@ pub struct Limits {
     /// A running game with no accepted request (nor its creation) for this long ends as
     /// `abandoned` and gives its place back; `None`: games never expire.
     pub game_idle_timeout: Option<Duration>,
+    /// Hunts (`POST /v1/hunts`) running at once over every instance sharing the store: each
+    /// takes a core while it searches (0: the server runs none).
+    pub hunts_at_once: usize,
 }
 
 impl Default for Limits {
@@ -60,6 +63,7 @@ impl Default for Limits {
             ws_idle_timeout: Duration::from_secs(300),
             tournament_games_at_once: 32,
             game_idle_timeout: Some(Duration::from_secs(900)),
+            hunts_at_once: 1,
         }
     }
 }
@@ -98,6 +102,9 @@ pub struct LimitArgs {
     /// `abandoned` (0: never).
     #[arg(long, env = "LOWERBOUND_GAME_IDLE_TIMEOUT", default_value_t = 900.0, value_parser = seconds_or_never)]
     pub game_idle_timeout: f64,
+    /// Hunts running at once over every instance sharing the store (0: none are started).
+    #[arg(long, env = "LOWERBOUND_HUNTS_AT_ONCE", default_value_t = Limits::default().hunts_at_once)]
+    pub hunts_at_once: usize,
 }
 
 /// A number of seconds in [0, 30 days]: 0 switches the timeout off.
@@ -133,6 +140,7 @@ impl LimitArgs {
             tournament_games_at_once: self.tournament_games_at_once,
             game_idle_timeout: (self.game_idle_timeout > 0.0)
                 .then(|| Duration::from_secs_f64(self.game_idle_timeout)),
+            hunts_at_once: self.hunts_at_once,
         }
     }
 }

@@ -3,6 +3,7 @@
 mod adversaries;
 mod document;
 mod games;
+mod hunts;
 pub mod json;
 pub mod limits;
 pub mod ops;
@@ -55,6 +56,8 @@ pub struct AppState {
     pub tournaments: Arc<crate::tournament::Tournaments>,
     /// The games the server plays itself.
     pub house: Arc<crate::house::HouseGames>,
+    /// The hunts for strategies' worst polygons.
+    pub hunts: Arc<crate::hunts::Hunts>,
     /// What one client may do.
     pub limits: limits::Limits,
     /// Whether `/metrics` is served with the API (else on an address of its own).
@@ -77,7 +80,7 @@ pub struct AppState {
         crate::live::IllegalMoveFields,
         crate::live::IllegalReason,
     )),
-    tags((name = "adversaries", description = "Discovery"), (name = "games", description = "Playing games"), (name = "tournaments", description = "Tournaments ranked by the worst certified ratio"))
+    tags((name = "adversaries", description = "Discovery"), (name = "games", description = "Playing games"), (name = "tournaments", description = "Tournaments ranked by the worst certified ratio"), (name = "hunts", description = "The polygon on which a strategy does worst"))
 )]
 struct ApiDoc;
 
@@ -99,6 +102,7 @@ fn api() -> OpenApiRouter<AppState> {
         .merge(games::router())
         .merge(ws::router())
         .merge(tournaments::router())
+        .merge(hunts::router())
         .merge(pictures::router())
 }
 

@@ -23,6 +23,9 @@ pub enum ApiError {
     /// 404 `tournament_not_found`.
     #[error("there is no tournament {0:?}")]
     TournamentNotFound(String),
+    /// 404: no hunt has this id.
+    #[error("there is no hunt {0:?}")]
+    HuntNotFound(String),
     /// 404 `not_found`: no such route.
     #[error("there is no resource at {0}; the API lives under /v1 (see /v1/openapi.json)")]
     RouteNotFound(String),
@@ -73,6 +76,9 @@ pub enum ApiError {
     /// may have; end one first.
     #[error("{0}")]
     TooManyGames(String),
+    /// 429: as many hunts as the server runs at once are running.
+    #[error("{0}")]
+    TooManyHunts(String),
     /// 503 `store_unavailable`, with `Retry-After`: nothing was applied.
     #[error("the store cannot write right now, so nothing was applied; retry the same request")]
     StoreUnavailable,
@@ -103,6 +109,7 @@ impl ApiError {
             ApiError::GameNotFound(_)
             | ApiError::AdversaryNotFound(_)
             | ApiError::TournamentNotFound(_)
+            | ApiError::HuntNotFound(_)
             | ApiError::RouteNotFound(_) => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::SeqMismatch { .. } | ApiError::GameRunning => StatusCode::CONFLICT,
@@ -111,9 +118,9 @@ impl ApiError {
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::IllegalMove { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::RequestTimeout(_) => StatusCode::REQUEST_TIMEOUT,
-            ApiError::RateLimited { .. } | ApiError::TooManyGames(_) => {
-                StatusCode::TOO_MANY_REQUESTS
-            }
+            ApiError::RateLimited { .. }
+            | ApiError::TooManyGames(_)
+            | ApiError::TooManyHunts(_) => StatusCode::TOO_MANY_REQUESTS,
             ApiError::StoreUnavailable | ApiError::GameContended(_) | ApiError::NotReady(_) => {
                 StatusCode::SERVICE_UNAVAILABLE
             }
@@ -129,6 +136,7 @@ impl ApiError {
             ApiError::GameNotFound(_) => "game_not_found",
             ApiError::AdversaryNotFound(_) => "adversary_not_found",
             ApiError::TournamentNotFound(_) => "tournament_not_found",
+            ApiError::HuntNotFound(_) => "hunt_not_found",
             ApiError::RouteNotFound(_) => "not_found",
             ApiError::MethodNotAllowed => "method_not_allowed",
             ApiError::SeqMismatch { .. } => "seq_mismatch",
@@ -140,6 +148,7 @@ impl ApiError {
             ApiError::RequestTimeout(_) => "request_timeout",
             ApiError::RateLimited { .. } => "rate_limited",
             ApiError::TooManyGames(_) => "too_many_games",
+            ApiError::TooManyHunts(_) => "too_many_hunts",
             ApiError::StoreUnavailable => "store_unavailable",
             ApiError::GameContended(_) => "game_contended",
             ApiError::NotReady(_) => "not_ready",
@@ -154,6 +163,7 @@ impl ApiError {
             ApiError::GameNotFound(_) => "No such game",
             ApiError::AdversaryNotFound(_) => "No such adversary",
             ApiError::TournamentNotFound(_) => "No such tournament",
+            ApiError::HuntNotFound(_) => "No such hunt",
             ApiError::RouteNotFound(_) => "No such resource",
             ApiError::MethodNotAllowed => "Method not allowed",
             ApiError::SeqMismatch { .. } => "Wrong request number",
@@ -165,6 +175,7 @@ impl ApiError {
             ApiError::RequestTimeout(_) => "The request took too long",
             ApiError::RateLimited { .. } => "Too many requests",
             ApiError::TooManyGames(_) => "Too many running games",
+            ApiError::TooManyHunts(_) => "Too many running hunts",
             ApiError::StoreUnavailable => "The store is unavailable",
             ApiError::GameContended(_) => "The game is being moved elsewhere",
             ApiError::NotReady(_) => "Not ready",
@@ -182,6 +193,8 @@ impl ApiError {
             // A running game ends only when its client plays it out: a minute is a guess,
             // not a promise.
             ApiError::TooManyGames(_) => Some(60),
+            // A hunt takes at most 300 s.
+            ApiError::TooManyHunts(_) => Some(30),
             _ => None,
         }
     }

@@ -23,11 +23,13 @@ macro_rules! with_pool {
 }
 
 mod house;
+mod hunts;
 mod postgres;
 mod sqlite;
 pub mod tournaments;
 
 pub use house::HouseClaim;
+pub use hunts::HuntRecord;
 pub use postgres::PostgresStore;
 pub use sqlite::SqliteStore;
 

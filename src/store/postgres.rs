@@ -48,6 +48,11 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
         "every ending, running games by client",
         include_str!("../../migrations/postgres/0006_endings_and_running_games_by_client.sql"),
     ),
+    (
+        7,
+        "hunts",
+        include_str!("../../migrations/postgres/0007_hunts.sql"),
+    ),
 ];
 
 /// The most games' appends one group commit takes.

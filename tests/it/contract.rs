@@ -851,3 +851,88 @@ fn the_json_numbers_the_document_admits_are_what_the_server_reads() {
         check(&format!("{m}e{e}"));
     });
 }
+
+#[tokio::test]
+async fn every_answer_of_the_hunt_routes_is_what_the_document_says() {
+    let app = TestApp::start().await;
+    let contract = Contract::new();
+    let (status, created) = call(
+        &app,
+        &contract,
+        Method::POST,
+        "/v1/hunts",
+        "/v1/hunts",
+        Some(json!({"strategy": "smartdfs", "cells": 16, "games": 300, "box": {"rows": 4, "cols": 8}})),
+        None,
+    )
+    .await;
+    assert_eq!(status, 202, "{created}");
+    let path = format!("/v1/hunts/{}", created["id"].as_str().unwrap());
+    // While one runs, another is refused.
+    let (status, _) = call(
+        &app,
+        &contract,
+        Method::POST,
+        "/v1/hunts",
+        "/v1/hunts",
+        Some(json!({"strategy": "dfs"})),
+        None,
+    )
+    .await;
+    assert_eq!(status, 429);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    loop {
+        let (status, hunt) = call(
+            &app,
+            &contract,
+            Method::GET,
+            "/v1/hunts/{id}",
+            &path,
+            None,
+            None,
+        )
+        .await;
+        assert_eq!(status, 200);
+        if hunt["status"] != "running" {
+            assert_eq!(hunt["status"], "finished", "{hunt}");
+            assert!(hunt["result"]["game"].is_string());
+            break;
+        }
+        assert!(std::time::Instant::now() < deadline);
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+    let (status, _) = call(
+        &app,
+        &contract,
+        Method::POST,
+        "/v1/hunts",
+        "/v1/hunts",
+        Some(json!({"strategy": "dfs", "method": "exact", "box": {"rows": 2, "cols": 3}})),
+        None,
+    )
+    .await;
+    assert_eq!(status, 202);
+    let (status, _) = call(
+        &app,
+        &contract,
+        Method::POST,
+        "/v1/hunts",
+        "/v1/hunts",
+        Some(json!({"strategy": "dfs", "cells": 100})),
+        None,
+    )
+    .await;
+    assert_eq!(status, 400);
+    let (status, _) = call(
+        &app,
+        &contract,
+        Method::GET,
+        "/v1/hunts/{id}",
+        "/v1/hunts/none",
+        None,
+        None,
+    )
+    .await;
+    assert_eq!(status, 404);
+    app.stop().await;
+}

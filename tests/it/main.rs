@@ -21,6 +21,7 @@ mod ending;
 mod faults;
 mod fuzz;
 mod house;
+mod hunts;
 mod instances;
 mod limits;
 mod line_http;

@@ -85,6 +85,11 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
         "running games by client",
         include_str!("../../../migrations/sqlite/0007_running_games_by_client.sql"),
     ),
+    (
+        8,
+        "hunts",
+        include_str!("../../../migrations/sqlite/0008_hunts.sql"),
+    ),
 ];
 
 /// Games in an SQLite file.
