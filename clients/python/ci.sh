@@ -79,7 +79,7 @@ installed() {
   (cd "$work" && "$work/venv/bin/python" - <<'EOF'
 import importlib.util, pathlib
 from lowerbound import Game
-import lowerbound.gym, lowerbound.ws, lowerbound.bot
+import lowerbound.gym, lowerbound.ws, lowerbound.bot, lowerbound.hunt
 spec = importlib.util.find_spec("lowerbound")
 location = pathlib.Path(spec.origin).parent
 assert (location / "py.typed").is_file(), "py.typed is missing"
@@ -87,7 +87,9 @@ assert "site-packages" in str(location), location
 print("lowerbound", lowerbound.__version__, "from", location)
 EOF
   ) && [ -x "$work/venv/bin/lowerbound-bot" ] && "$work/venv/bin/lowerbound-bot" --help >/dev/null &&
-    echo "lowerbound-bot: $work/venv/bin/lowerbound-bot"
+    echo "lowerbound-bot: $work/venv/bin/lowerbound-bot" &&
+    [ -x "$work/venv/bin/lowerbound-hunt" ] && "$work/venv/bin/lowerbound-hunt" --help >/dev/null &&
+    echo "lowerbound-hunt: $work/venv/bin/lowerbound-hunt"
 }
 
 types() {
@@ -104,7 +106,7 @@ core() {
     (cd "$work" && "$work/core/bin/python" - <<'EOF'
 import subprocess, sys
 from lowerbound import Game, GridMap, IllegalMove, ProblemError, ServerUnreachable
-import lowerbound.bot
+import lowerbound.bot, lowerbound.hunt
 names = subprocess.run([sys.executable, "-m", "pip", "list", "--format=freeze"],
                        capture_output=True, text=True, check=True).stdout.split()
 extra = sorted(n.split("==")[0] for n in names
@@ -139,7 +141,7 @@ if [ "$failed" = 0 ]; then
   run_step "the installed package" installed
   run_step "pip install ./clients/python (no extras)" core
   run_step "mypy --strict" types
-  run_step "pytest (client, resign, retries, types, grid map, pictures, bot, WebSocket, gym, examples)" tests
+  run_step "pytest (client, resign, retries, types, grid map, pictures, bot, hunt, WebSocket, gym, examples)" tests
   pytest_line="$(grep -E '^=+ .*(passed|failed|error|skipped).* in [0-9.]+s' "$work/step.log" | tail -n 1 | tr -d '=' | sed 's/^ *//; s/ *$//')"
   if [ -z "$pytest_line" ]; then
     failed=1

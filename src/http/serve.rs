@@ -158,3 +158,68 @@ pub async fn serve(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::ClientAddresses;
+    use axum::http::{HeaderMap, HeaderValue};
+    use std::net::IpAddr;
+
+    fn ip(s: &str) -> IpAddr {
+        s.parse().unwrap()
+    }
+
+    fn headers(pairs: &[(&'static str, &str)]) -> HeaderMap {
+        let mut h = HeaderMap::new();
+        for (name, value) in pairs {
+            h.append(*name, HeaderValue::from_str(value).unwrap());
+        }
+        h
+    }
+
+    /// Behind one trusted proxy (10.0.0.0/8), the client is the nearest untrusted hop of
+    /// `Forwarded` (RFC 7239, preferred) or else `X-Forwarded-For`; from anyone else, or with
+    /// a header that does not parse, it is the connection's peer.
+    #[test]
+    fn the_client_is_taken_from_a_trusted_proxy_s_header_only() {
+        let clients = ClientAddresses::new(vec!["10.0.0.0/8".parse().unwrap()]);
+        let proxy = ip("10.0.0.5");
+        let forwarded = headers(&[("forwarded", "for=203.0.113.7;proto=https")]);
+        assert_eq!(clients.client(proxy, &forwarded), ip("203.0.113.7"));
+        let quoted_v6 = headers(&[("forwarded", "for=\"[2001:db8::1]:4711\"")]);
+        assert_eq!(clients.client(proxy, &quoted_v6), ip("2001:db8::1"));
+        let xff = headers(&[("x-forwarded-for", "198.51.100.2")]);
+        assert_eq!(clients.client(proxy, &xff), ip("198.51.100.2"));
+        // Forwarded wins over X-Forwarded-For.
+        let both = headers(&[
+            ("forwarded", "for=203.0.113.7"),
+            ("x-forwarded-for", "198.51.100.2"),
+        ]);
+        assert_eq!(clients.client(proxy, &both), ip("203.0.113.7"));
+        // A chain through two trusted proxies: the client is the first hop that is not one;
+        // what a client wrote before it (a spoofed hop) is not believed.
+        let chain = headers(&[("x-forwarded-for", "192.0.2.66, 198.51.100.2, 10.1.1.1")]);
+        assert_eq!(clients.client(proxy, &chain), ip("198.51.100.2"));
+        let chain = headers(&[("forwarded", "for=192.0.2.66, for=198.51.100.2, for=10.1.1.1")]);
+        assert_eq!(clients.client(proxy, &chain), ip("198.51.100.2"));
+        // The same headers from a peer that is not a trusted proxy change nothing.
+        let stranger = ip("192.0.2.1");
+        assert_eq!(clients.client(stranger, &forwarded), stranger);
+        assert_eq!(clients.client(stranger, &xff), stranger);
+        // A header that does not parse, or names no address, changes nothing either.
+        let garbage = headers(&[("forwarded", "for=;;=")]);
+        assert_eq!(clients.client(proxy, &garbage), proxy);
+        let hidden = headers(&[("forwarded", "for=unknown")]);
+        assert_eq!(clients.client(proxy, &hidden), proxy);
+        // An IPv4 proxy seen as an IPv4-mapped IPv6 peer is still trusted.
+        assert_eq!(
+            clients.client(ip("::ffff:10.0.0.5"), &forwarded),
+            ip("203.0.113.7")
+        );
+        // Trusting nobody: every peer is its own client.
+        assert_eq!(
+            ClientAddresses::new(Vec::new()).client(proxy, &forwarded),
+            proxy
+        );
+    }
+}

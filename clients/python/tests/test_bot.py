@@ -102,6 +102,31 @@ def test_usage_errors(server: str, tmp_path: Path) -> None:
         "q": 6, "map": "empty-8-8", "rows": ["S."]}
 
 
+def test_check_loads_the_strategy_and_makes_one_player(tmp_path: Path) -> None:
+    """`--check`: 0 when the strategy loads (a class is made once); a name that is not there
+    is the loader's one line; a constructor that raises is the strategy's traceback."""
+    (tmp_path / "ctorbot.py").write_text(textwrap.dedent('''
+        class Broken:
+            def __init__(self):
+                raise RuntimeError("no map")
+
+        NOT_A_STRATEGY = 3
+    '''))
+    ok = run_bot([DFS, "--check"])
+    assert ok.returncode == 0 and ok.stdout.strip() == f"lowerbound-bot: {DFS} loads", ok.stderr
+    for spec, said in [("nosuchmodule:decide", "lowerbound-bot: no module nosuchmodule in the "
+                        "working directory or on the Python path"),
+                       ("ctorbot:Missing", "lowerbound-bot: ctorbot has no Missing")]:
+        out = run_bot([spec, "--check"], cwd=tmp_path)
+        assert out.returncode != 0 and out.stderr.strip() == said, out.stderr
+    broken = run_bot(["ctorbot:Broken", "--check"], cwd=tmp_path)
+    assert broken.returncode == 3 and 'raise RuntimeError("no map")' in broken.stderr
+    assert broken.stderr.splitlines()[-1] == ("lowerbound-bot: ctorbot:Broken: the strategy "
+                                              "raised in Broken(): RuntimeError: no map")
+    constant = run_bot(["ctorbot:NOT_A_STRATEGY", "--check"], cwd=tmp_path)
+    assert constant.returncode == 3 and "is neither a function" in constant.stderr
+
+
 def test_bridge_mode_answers_the_json_lines_it_is_given(server: str) -> None:
     """Plays a game by hand, feeding the bot the bridge's lines through a pipe."""
     game = GridGame.create(server, "grid/corridor-2@1", {"q": 4})

@@ -9,8 +9,10 @@
 
 The core (`Game` and its typed `GridGame`, `LineGame`, `RaysGame`, the errors, `GridMap`,
 the JSON types of `lowerbound.protocol`) is standard library only. `lowerbound.bot` is the
-`lowerbound-bot` console script, `lowerbound.ws` the WebSocket transport (extra `ws`) and
-`lowerbound.gym` the Gymnasium environments (extra `gym`).
+`lowerbound-bot` console script, `lowerbound.hunt` the `lowerbound-hunt` console script and
+its function `hunt` (the polygon a strategy does worst on, found by the `lowerbound` binary),
+`lowerbound.ws` the WebSocket transport (extra `ws`) and `lowerbound.gym` the Gymnasium
+environments (extra `gym`).
 """
 
 from .client import (

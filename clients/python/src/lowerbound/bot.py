@@ -38,7 +38,7 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import (TYPE_CHECKING, Any, Callable, Iterable, Iterator, List, Mapping, Optional,
-                    Protocol, TextIO, TypeVar, cast, runtime_checkable)
+                    Protocol, TextIO, Tuple, TypeVar, cast, runtime_checkable)
 
 from .client import Game, IllegalMove, JsonObject, Moves, ProblemError, ServerUnreachable, log
 
@@ -188,14 +188,27 @@ class Player:
             _strategy_call("finish()", lambda: finish(turn))
 
 
+def _split_strategy(spec: str) -> Tuple[str, str]:
+    """`MODULE:NAME` or `FILE.py:NAME` as `(where, name)`, NAME `decide` when not given (a
+    colon that does not start a name, as in `C:\\bots\\bot.py`, is part of the file)."""
+    where, sep, name = spec.rpartition(":")
+    if not sep or not name.replace(".", "").replace("_", "a").isalnum():
+        where, name = spec, "decide"
+    return where, name
+
+
+def _is_file(where: str) -> bool:
+    """Whether the `where` of a strategy names a file (`bot.py`, `bots/dfs`) rather than a
+    module (`mybot`, `bots.dfs`)."""
+    return where.endswith(".py") or os.sep in where or "/" in where
+
+
 def load_strategy(spec: str) -> Callable[[], Player]:
     """Finds `MODULE:NAME` or `FILE.py:NAME` (NAME defaults to `decide`) and returns a
     function that makes one `Player` per game: a new instance when NAME is a class (its
     constructor raising is `StrategyFailed`)."""
-    where, sep, name = spec.rpartition(":")
-    if not sep or not name.replace(".", "").replace("_", "a").isalnum():
-        where, name = spec, "decide"
-    if where.endswith(".py") or os.sep in where or "/" in where:
+    where, name = _split_strategy(spec)
+    if _is_file(where):
         path = Path(where).resolve()
         if not path.is_file():
             raise SystemExit(f"lowerbound-bot: no file {where}")
@@ -210,7 +223,15 @@ def load_strategy(spec: str) -> Callable[[], Player]:
         # A console script's path does not include the working directory: add it, so that
         # `lowerbound-bot mybot:decide` finds ./mybot.py as `python -m` would.
         sys.path.insert(0, os.getcwd())
-        module = importlib.import_module(where)
+        try:
+            module = importlib.import_module(where)
+        except ModuleNotFoundError as e:
+            # The module named is not there (not a module it imports: that one's traceback
+            # says more).
+            if e.name is None or not (where == e.name or where.startswith(e.name + ".")):
+                raise
+            raise SystemExit(f"lowerbound-bot: no module {where} in the working directory or "
+                             "on the Python path") from None
     target: Any = module
     for part in name.split("."):
         try:
@@ -376,11 +397,14 @@ def _parser() -> argparse.ArgumentParser:
                     help="stop after N illegal moves in a row, the game left running "
                          f"(default {MAX_ILLEGAL_MOVES})")
     ap.add_argument("--json", action="store_true", help="print the whole result object")
+    ap.add_argument("--check", action="store_true",
+                    help="only load the strategy and make one player, then exit (status 0: it "
+                         "loads); what lowerbound-hunt does first")
     return ap
 
 
-def _print_strategy_failure(e: StrategyFailed, game: str, after: str) -> None:
-    """The strategy's own traceback (its frames only), then one line naming the game."""
+def _print_strategy_traceback(e: StrategyFailed) -> None:
+    """The traceback of what the strategy raised, its own frames only."""
     cause = e.__cause__
     if cause is not None:
         # The first frames are the bot's calls into the strategy: leave them out.
@@ -388,7 +412,29 @@ def _print_strategy_failure(e: StrategyFailed, game: str, after: str) -> None:
         while tb is not None and tb.tb_frame.f_code.co_filename == __file__:
             tb = tb.tb_next
         traceback.print_exception(type(cause), cause, tb, file=sys.stderr)
+
+
+def _print_strategy_failure(e: StrategyFailed, game: str, after: str) -> None:
+    """The strategy's own traceback (its frames only), then one line naming the game."""
+    _print_strategy_traceback(e)
     print(f"lowerbound-bot: game {game}: {e}{after}", file=sys.stderr)
+
+
+def _check(spec: str) -> int:
+    """`--check`: loads the strategy and makes one player as a game would (a class's
+    constructor runs); 0 when that works, 3 when the strategy fails. A strategy that is not
+    there exits with the loader's one line."""
+    try:
+        load_strategy(spec)()
+    except StrategyFailed as e:
+        _print_strategy_traceback(e)
+        print(f"lowerbound-bot: {spec}: {e}", file=sys.stderr)
+        return 3
+    except TypeError as e:  # Player: neither a function nor an object with decide
+        print(f"lowerbound-bot: {spec}: {e}", file=sys.stderr)
+        return 3
+    print(f"lowerbound-bot: {spec} loads")
+    return 0
 
 
 def _bridge(args: argparse.Namespace) -> int:
@@ -432,6 +478,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     failed, 130 interrupted. Every message about a game names its id, and the token when the
     game is left running (to resume it)."""
     args = _parser().parse_args(argv)
+    if args.check:
+        return _check(args.strategy)
     if args.bridge:
         return _bridge(args)
     make_player = load_strategy(args.strategy)
