@@ -15,7 +15,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// The arguments of `lowerbound hunt`.
@@ -103,6 +103,14 @@ pub enum MethodArg {
 /// The hunt's default cell limit outside the exact search.
 const DEFAULT_CELLS: usize = 30;
 
+/// Set on Ctrl-C: the hunt stops at its next game and reports the worst polygon found so far
+/// (the exact search then says it is not the proven worst).
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::Relaxed)
+}
+
 /// `ROWSxCOLUMNS`, each at least 1.
 fn parse_box(text: &str) -> Result<(u32, u32), String> {
     let bad = || format!("{text:?} is not a box ROWSxCOLUMNS such as 5x7");
@@ -162,6 +170,11 @@ impl HuntArgs {
         self.budget
             .map(|s| Instant::now() + Duration::from_secs_f64(s.clamp(0.0, 1e7)))
     }
+
+    /// Whether the hunt may play another game: within `--budget` and not interrupted.
+    fn keep_going(deadline: Option<Instant>) -> bool {
+        !interrupted() && deadline.is_none_or(|d| Instant::now() < d)
+    }
 }
 
 /// A program as the hunt's player: each polygon is a `grid/map@1` game on `server`, bridged to
@@ -182,10 +195,12 @@ impl Player for BridgePlayer {
             GameArgs::new("grid/map@1", &[&format!("rows={rows}")], &self.server),
         );
         bridge.turn_timeout = self.turn_timeout;
-        let played = self
-            .runtime
-            .block_on(bridge_game(&bridge))
-            .map_err(|e| e.to_string())?;
+        let played = match self.runtime.block_on(bridge_game(&bridge)) {
+            Ok(played) => played,
+            // The game the Ctrl-C interrupted is no score and no failure of the program.
+            Err(_) if interrupted() => return Ok(None),
+            Err(e) => return Err(e.to_string()),
+        };
         Ok(match played.status.as_str() {
             "finished" => played.result["steps"].as_u64(),
             _ => None,
@@ -255,7 +270,7 @@ fn hunt_local(
                                 *best = Some(s.clone());
                             }
                         }
-                        deadline.is_none_or(|d| Instant::now() < d)
+                        HuntArgs::keep_going(deadline)
                     });
                     finished.fetch_add(1, Ordering::Relaxed);
                     ran.map(|(found, games)| {
@@ -349,7 +364,7 @@ fn hunt_exact(args: &HuntArgs) -> Result<Found, String> {
                                     *best = Some(w.clone());
                                 }
                             }
-                            deadline.is_none_or(|d| Instant::now() < d)
+                            HuntArgs::keep_going(deadline)
                         });
                         report.merge(part);
                         nodes[j].store(report.nodes, Ordering::Relaxed);
@@ -550,6 +565,14 @@ impl OwnServer {
 
 /// `lowerbound hunt`.
 pub async fn run(args: &HuntArgs) -> ExitCode {
+    tokio::spawn(async {
+        if tokio::signal::ctrl_c().await.is_ok() {
+            INTERRUPTED.store(true, Ordering::Relaxed);
+            eprintln!(
+                "lowerbound hunt: interrupted: stopping at the next game with the worst so far"
+            );
+        }
+    });
     // A program's games need a server: the one given, else one of the hunt's own.
     let own = match (&args.exec, &args.server, args.method) {
         (Some(_), None, MethodArg::Local | MethodArg::Random) => match OwnServer::start().await {
@@ -631,7 +654,7 @@ pub async fn run(args: &HuntArgs) -> ExitCode {
             if report.exact() {
                 "the worst proven".to_string()
             } else if !report.complete {
-                "stopped by --budget before the end: NOT the proven worst".to_string()
+                "stopped (--budget or Ctrl-C) before the end: NOT the proven worst".to_string()
             } else {
                 format!("{} OPTs not proven: NOT the proven worst", report.unproven)
             }

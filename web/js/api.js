@@ -1,8 +1,11 @@
 // Everything the page asks the server, through its public API only (spec/protocol.md): the
-// JSON calls, a game's replay, the move WebSocket, and the URLs of the server's pictures and
-// files that the page links or shows. Holds no state.
+// JSON calls, a game's replay, the move WebSocket, hunts, and the URLs of the server's
+// pictures and files that the page links or shows. Holds no state.
 
-/** An API call: the JSON body, or an Error carrying the problem+json the server sent. */
+/**
+ * An API call: the JSON body, or an Error carrying the problem+json the server sent (and its
+ * `Retry-After` header, if any, as `retryAfter`).
+ */
 async function api(path, options = {}) {
   const res = await fetch(path, options);
   const text = await res.text();
@@ -11,6 +14,7 @@ async function api(path, options = {}) {
   if (!res.ok) {
     const err = new Error(body && body.detail ? `${body.title}: ${body.detail}` : `HTTP ${res.status}`);
     err.problem = body;
+    err.retryAfter = res.headers.get("retry-after");
     throw err;
   }
   return body;
@@ -24,6 +28,11 @@ function gamePath(id) {
 /** The path of tournament `id`. */
 function tournamentPath(id) {
   return `/v1/tournaments/${encodeURIComponent(id)}`;
+}
+
+/** The path of hunt `id`. */
+function huntPath(id) {
+  return `/v1/hunts/${encodeURIComponent(id)}`;
 }
 
 /** The adversaries the server offers, with their parameter schemas and defaults. */
@@ -64,6 +73,21 @@ export async function waitForResult(id) {
     if (snap.status !== "running") return fetchResult(id);
     await new Promise((ok) => setTimeout(ok, 100));
   }
+}
+
+/**
+ * A new hunt for `spec.strategy`'s worst polygon (`spec` as `POST /v1/hunts` takes it; keys
+ * left undefined take the server's defaults): the hunt as the server started it.
+ */
+export function createHunt(spec) {
+  return api("/v1/hunts", {
+    method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(spec),
+  });
+}
+
+/** Hunt `id` as it stands: its status, progress, best polygon so far and, once ended, its result. */
+export function fetchHunt(id) {
+  return api(huntPath(id));
 }
 
 /**

@@ -25,7 +25,8 @@ function ramp(t) {
 
 /**
  * Draws a grid: `cells` maps "x,y" to true (free) or false (blocked); `visited` is a set of
- * "x,y"; `path` the robot's cells in order; `witness` an optional closed walk (move letters).
+ * "x,y"; `path` the robot's cells in order (empty: a polygon alone, no robot); `witness` an
+ * optional closed walk (move letters).
  */
 export function drawGrid(target, { cells, visited, path, witness }) {
   const keys = [...cells.keys()];
@@ -91,11 +92,13 @@ export function drawGrid(target, { cells, visited, path, witness }) {
       "stroke-linejoin": "round", opacity: 0.85, class: "witness",
     }));
   }
-  const robot = centre(path[path.length - 1]);
-  svg.append(svgEl("circle", {
-    cx: robot[0], cy: robot[1], r: Math.max(3, size * 0.3), fill: "#ef6c00",
-    stroke: "#fff", "stroke-width": 2, class: "robot",
-  }));
+  if (path.length > 0) {
+    const robot = centre(path[path.length - 1]);
+    svg.append(svgEl("circle", {
+      cx: robot[0], cy: robot[1], r: Math.max(3, size * 0.3), fill: "#ef6c00",
+      stroke: "#fff", "stroke-width": 2, class: "robot",
+    }));
+  }
   target.replaceChildren(svg);
 }
 
