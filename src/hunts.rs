@@ -75,8 +75,10 @@ pub enum HuntMethod {
 #[serde(deny_unknown_fields)]
 pub struct HuntBox {
     /// Rows, 1 to 64.
+    #[serde(deserialize_with = "crate::game::json_int::u32")]
     pub rows: u32,
     /// Columns, 1 to 64.
+    #[serde(deserialize_with = "crate::game::json_int::u32")]
     pub cols: u32,
 }
 
@@ -94,16 +96,17 @@ pub struct CreateHunt {
     #[serde(default)]
     pub method: HuntMethod,
     /// The most cells a polygon may have, 2 to 64 (default 30; with `exact`, the box's).
-    #[schema(minimum = 2, maximum = 64)]
+    #[serde(default, deserialize_with = "crate::game::json_int::opt_u32")]
     pub cells: Option<u32>,
     /// A box the polygons must fit in; `exact` needs one of at most 49 cells.
     #[serde(rename = "box")]
     pub bounding_box: Option<HuntBox>,
     /// How many polygons to score, 1 to 20 000 (default 2 000); `exact` plays every polygon
     /// of its box instead.
-    #[schema(minimum = 1, maximum = 20000)]
+    #[serde(default, deserialize_with = "crate::game::json_int::opt_u64")]
     pub games: Option<u64>,
     /// The seed (default 0): the same request finds the same polygon.
+    #[serde(default, deserialize_with = "crate::game::json_int::opt_u64")]
     pub seed: Option<u64>,
 }
 
@@ -253,7 +256,10 @@ pub enum HuntError {
     #[error("{0}")]
     Invalid(String),
     /// As many hunts as may run are running.
-    #[error("{running} hunts are running, the most this server runs at once: retry later")]
+    #[error(
+        "{running} {} running, the most this server runs at once: retry later",
+        if *running == 1 { "hunt is" } else { "hunts are" }
+    )]
     TooMany {
         /// How many are running.
         running: u64,

@@ -509,6 +509,35 @@ fn tighten_schemas(schemas: &mut Map<String, Value>) {
         t["examples"] = json!([{"name": "t", "entrants": [{"name": "p", "version": "1", "kind": "pull"}],
                                  "cells": [{"adversary": "grid/corridor-2@1", "params": {"q": 1}}]}]);
     }
+    // A hunt's numbers, as the server reads them (whole floats too) within its limits.
+    let bounded = |lo: u64, hi: u64, nullable: bool| {
+        let t = if nullable {
+            json!(["integer", "null"])
+        } else {
+            json!("integer")
+        };
+        json!({"type": t, "minimum": lo, "maximum": hi})
+    };
+    if let Some(b) = schemas.get_mut("HuntBox") {
+        for side in ["rows", "cols"] {
+            let description = b["properties"][side]["description"].clone();
+            b["properties"][side] = bounded(1, u64::from(crate::hunts::MAX_HUNT_CELLS), false);
+            b["properties"][side]["description"] = description;
+        }
+    }
+    if let Some(h) = schemas.get_mut("CreateHunt") {
+        let p = &mut h["properties"];
+        for (key, lo, hi) in [
+            ("cells", 2, u64::from(crate::hunts::MAX_HUNT_CELLS)),
+            ("games", 1, crate::hunts::MAX_HUNT_GAMES),
+            ("seed", 0, u64::MAX),
+        ] {
+            let description = p[key]["description"].clone();
+            p[key] = bounded(lo, hi, true);
+            p[key]["description"] = description;
+        }
+        h["examples"] = json!([{"strategy": "smartdfs", "cells": 30, "games": 2000}]);
+    }
 }
 
 /// The links from a created game or tournament (and the answers that name a game) to the

@@ -200,7 +200,10 @@ mod tests {
         // what a client wrote before it (a spoofed hop) is not believed.
         let chain = headers(&[("x-forwarded-for", "192.0.2.66, 198.51.100.2, 10.1.1.1")]);
         assert_eq!(clients.client(proxy, &chain), ip("198.51.100.2"));
-        let chain = headers(&[("forwarded", "for=192.0.2.66, for=198.51.100.2, for=10.1.1.1")]);
+        let chain = headers(&[(
+            "forwarded",
+            "for=192.0.2.66, for=198.51.100.2, for=10.1.1.1",
+        )]);
         assert_eq!(clients.client(proxy, &chain), ip("198.51.100.2"));
         // The same headers from a peer that is not a trusted proxy change nothing.
         let stranger = ip("192.0.2.1");

@@ -824,3 +824,68 @@ async fn the_workbench_draws_a_polygon_watches_smartdfs_and_compares_strategies(
     browser.close().await;
     app.stop().await;
 }
+
+/// The workbench's hunt: started from the page against DFS, it ends with the API's hunt
+/// result shown exactly, and "Load into the editor" puts that polygon in the editor.
+#[tokio::test]
+async fn the_workbench_finds_a_strategys_worst_polygon_and_loads_it() {
+    let Some(mut browser) = browser_or_skip().await else {
+        return;
+    };
+    let app = TestApp::start().await;
+    browser.open(&format!("{}/", app.url)).await;
+    browser
+        .eval("document.querySelector('#tab-workbench').click()")
+        .await;
+    browser
+        .wait_for("document.querySelector('#hunt-start')")
+        .await;
+    browser
+        .eval("document.querySelector('#wb-strategy').value = 'dfs'; document.querySelector('#wb-strategy').dispatchEvent(new Event('change'))")
+        .await;
+    browser.type_into("#hunt-cells", "16").await;
+    browser.type_into("#hunt-games", "300").await;
+    browser.type_into("#hunt-seed", "4").await;
+    browser
+        .eval("document.querySelector('#hunt-start').click()")
+        .await;
+    browser
+        .wait_for("document.querySelector('#hunt-ratio')")
+        .await;
+    let id = browser
+        .eval("document.querySelector('#hunt-title').dataset.hunt")
+        .await;
+    let (status, _, hunt) = app
+        .get(&format!("/v1/hunts/{}", id.as_str().unwrap()))
+        .await;
+    assert_eq!(status, 200, "{hunt}");
+    assert_eq!(hunt["status"], "finished");
+    assert_eq!(hunt["spec"]["strategy"], "dfs");
+    assert_eq!(hunt["spec"]["cells"], 16);
+    let worst = &hunt["result"]["worst"];
+    assert_eq!(
+        browser.text("#hunt-ratio").await,
+        ratio_text(&worst["ratio"])
+    );
+    assert_eq!(
+        browser.text("#hunt-steps").await,
+        worst["steps"].to_string()
+    );
+    assert_eq!(browser.text("#hunt-status").await, "finished");
+    browser
+        .eval("document.querySelector('#hunt-load').click(); document.querySelector('#ed-export').click()")
+        .await;
+    let rows = browser
+        .eval("document.querySelector('#ed-rows').value")
+        .await;
+    let expected: Vec<&str> = worst["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_str().unwrap())
+        .collect();
+    assert_eq!(rows, json!(expected.join("\n")));
+    browser.screenshot_page("web-hunt.png").await;
+    browser.close().await;
+    app.stop().await;
+}

@@ -907,7 +907,8 @@ async fn every_answer_of_the_hunt_routes_is_what_the_document_says() {
         Method::POST,
         "/v1/hunts",
         "/v1/hunts",
-        Some(json!({"strategy": "dfs", "method": "exact", "box": {"rows": 2, "cols": 3}})),
+        // Whole numbers may be spelt as floats, as JSON Schema's integers may.
+        Some(json!({"strategy": "dfs", "method": "exact", "box": {"rows": 2.0, "cols": 3}, "seed": 7.0})),
         None,
     )
     .await;

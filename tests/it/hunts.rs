@@ -167,11 +167,7 @@ async fn what_a_hunt_cannot_run_is_refused_with_the_rule() {
 #[tokio::test]
 async fn hunts_beyond_the_limit_wait_for_a_running_one() {
     let app = TestApp::start().await;
-    let (location, _) = start(
-        &app,
-        json!({"strategy": "random", "cells": 40, "games": 20000}),
-    )
-    .await;
+    let (location, _) = start(&app, json!({"strategy": "dfs", "cells": 30, "games": 2000})).await;
     let res = app
         .http
         .post(format!("{}/v1/hunts", app.url))
@@ -187,7 +183,7 @@ async fn hunts_beyond_the_limit_wait_for_a_running_one() {
         problem["detail"]
             .as_str()
             .unwrap()
-            .contains("1 hunts are running")
+            .contains("1 hunt is running")
     );
     ended(&app, &location).await;
     start(&app, json!({"strategy": "dfs", "games": 10})).await;

@@ -40,6 +40,13 @@ pub fn opt_u64<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error>
     }
 }
 
+/// Deserialises a `u32` that may be spelt as a whole float.
+pub fn u32<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    let n = u64(d)?;
+    u32::try_from(n)
+        .map_err(|_| serde::de::Error::custom(format!("{n} is too large (at most {})", u32::MAX)))
+}
+
 /// Deserialises an optional `u32` that may be spelt as a whole float.
 pub fn opt_u32<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u32>, D::Error> {
     match opt_u64(d)? {
