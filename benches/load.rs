@@ -222,12 +222,14 @@ async fn start_server(database_url: &str) -> (SocketAddr, Arc<LiveGames>, Cancel
         shutdown.clone(),
         lowerbound::Limits::default().tournament_games_at_once,
     );
+    let house = lowerbound::house::HouseGames::new(live.clone(), shutdown.clone());
     let state = AppState {
         live: live.clone(),
         shutdown: shutdown.clone(),
         sockets: TaskTracker::new(),
         tournaments,
-        house: lowerbound::house::HouseGames::new(live.clone(), shutdown.clone()),
+        house: house.clone(),
+        hunts: lowerbound::hunts::Hunts::new(live.clone(), house, shutdown.clone(), 1),
         // The ceiling and the game routes are measured without per-client limits: the load
         // comes from one address on purpose.
         limits: unlimited(),
