@@ -294,7 +294,14 @@ fn hunt_local(
         });
         handles
             .into_iter()
-            .map(|h| h.join().unwrap_or(Ok(None)))
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    Err(HuntError::Impossible(
+                        "a hunt job stopped on a bug (it panicked); please report the command"
+                            .into(),
+                    ))
+                })
+            })
             .collect()
     });
     let games = played.iter().map(|p| p.load(Ordering::Relaxed)).sum();

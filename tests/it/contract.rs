@@ -852,33 +852,34 @@ fn the_json_numbers_the_document_admits_are_what_the_server_reads() {
     });
 }
 
+/// Starts a hunt with `body` and checks the answer against the document.
+async fn create_hunt(app: &TestApp, contract: &Contract, body: Value) -> (u16, Value) {
+    call(
+        app,
+        contract,
+        Method::POST,
+        "/v1/hunts",
+        "/v1/hunts",
+        Some(body),
+        None,
+    )
+    .await
+}
+
 #[tokio::test]
 async fn every_answer_of_the_hunt_routes_is_what_the_document_says() {
     let app = TestApp::start().await;
     let contract = Contract::new();
-    let (status, created) = call(
+    let (status, created) = create_hunt(
         &app,
         &contract,
-        Method::POST,
-        "/v1/hunts",
-        "/v1/hunts",
-        Some(json!({"strategy": "smartdfs", "cells": 16, "games": 300, "box": {"rows": 4, "cols": 8}})),
-        None,
+        json!({"strategy": "smartdfs", "cells": 16, "games": 300, "box": {"rows": 4, "cols": 8}}),
     )
     .await;
     assert_eq!(status, 202, "{created}");
     let path = format!("/v1/hunts/{}", created["id"].as_str().unwrap());
     // While one runs, another is refused.
-    let (status, _) = call(
-        &app,
-        &contract,
-        Method::POST,
-        "/v1/hunts",
-        "/v1/hunts",
-        Some(json!({"strategy": "dfs"})),
-        None,
-    )
-    .await;
+    let (status, _) = create_hunt(&app, &contract, json!({"strategy": "dfs"})).await;
     assert_eq!(status, 429);
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     loop {
@@ -901,28 +902,15 @@ async fn every_answer_of_the_hunt_routes_is_what_the_document_says() {
         assert!(std::time::Instant::now() < deadline);
         tokio::time::sleep(std::time::Duration::from_millis(100)).await;
     }
-    let (status, _) = call(
+    // Whole numbers may be spelt as floats, as JSON Schema's integers may.
+    let (status, _) = create_hunt(
         &app,
         &contract,
-        Method::POST,
-        "/v1/hunts",
-        "/v1/hunts",
-        // Whole numbers may be spelt as floats, as JSON Schema's integers may.
-        Some(json!({"strategy": "dfs", "method": "exact", "box": {"rows": 2.0, "cols": 3}, "seed": 7.0})),
-        None,
+        json!({"strategy": "dfs", "method": "exact", "box": {"rows": 2.0, "cols": 3}, "seed": 7.0}),
     )
     .await;
     assert_eq!(status, 202);
-    let (status, _) = call(
-        &app,
-        &contract,
-        Method::POST,
-        "/v1/hunts",
-        "/v1/hunts",
-        Some(json!({"strategy": "dfs", "cells": 100})),
-        None,
-    )
-    .await;
+    let (status, _) = create_hunt(&app, &contract, json!({"strategy": "dfs", "cells": 100})).await;
     assert_eq!(status, 400);
     let (status, _) = call(
         &app,

@@ -461,6 +461,11 @@ fn clip_to_box(p: &Polygon, (rows, cols): (u32, u32)) -> Option<Polygon> {
         p.cells()
             .filter(|c| ((c.y - lo.y) as u32) < rows && ((c.x - lo.x) as u32) < cols),
     );
+    // The corner box may miss the polygon altogether (a narrow box, a polygon whose lowest
+    // cells lie east of its leftmost ones).
+    if inside.len() < 2 {
+        return None;
+    }
     let start = default_start(&inside);
     let reach = inside.bfs(start);
     let component = Polygon::new(inside.cells().filter(|c| reach.contains_key(c)));
@@ -642,6 +647,33 @@ mod tests {
             small.rows()
         );
         assert!(small.polygon.is_simple());
+    }
+
+    /// Found by schemathesis through `POST /v1/hunts`: a box so narrow that the fresh
+    /// polygon's corner holds none of it panicked. Every narrow box runs to its budget.
+    #[test]
+    fn hunts_in_narrow_boxes_end_without_a_panic() {
+        for bounding_box in [(1, 2), (2, 1), (1, 5), (5, 1), (1, 64), (64, 1), (2, 2)] {
+            let spec = HuntSpec {
+                bounding_box: Some(bounding_box),
+                ..spec("dfs", Family::Simple, 30, 60, 1)
+            };
+            let (found, games) = Hunt::new(spec).unwrap().run(|_| true).unwrap();
+            assert_eq!(games, 60);
+            if let Some(found) = found {
+                let (lo, hi) = found.polygon.bounds().unwrap();
+                assert!(
+                    (hi.y - lo.y + 1) as u32 <= bounding_box.0,
+                    "{:?}",
+                    found.rows()
+                );
+                assert!(
+                    (hi.x - lo.x + 1) as u32 <= bounding_box.1,
+                    "{:?}",
+                    found.rows()
+                );
+            }
+        }
     }
 
     #[test]
