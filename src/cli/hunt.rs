@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 
 /// The arguments of `lowerbound hunt`.
 #[derive(Debug, Clone, clap::Args)]
-#[command(group(clap::ArgGroup::new("player").required(true).args(["strategy", "exec"])))]
+#[command(group(clap::ArgGroup::new("player").required(true).args(["strategy", "exec", "webhook"])))]
 pub struct HuntArgs {
     /// The bundled grid strategy to hunt against: `dfs`, `smartdfs`, `cellexplore`, `greedy`,
     /// `random`.
@@ -32,7 +32,14 @@ pub struct HuntArgs {
     /// polygon the same way every time gives a reproducible hunt.
     #[arg(long, value_name = "CMD")]
     pub exec: Option<String>,
-    /// With `--exec`: how long the program may think about one turn, in seconds.
+    /// A strategy served at this URL instead, speaking the protocol of a tournament's webhook
+    /// entrants (spec/protocol.md, "Webhook entrants"; `tournament` is empty in a hunt's
+    /// requests): each polygon is a `grid/map@1` game on the server (`--server`, else the
+    /// hunt's own on loopback), each turn one `POST` to the URL.
+    #[arg(long, value_name = "URL")]
+    pub webhook: Option<String>,
+    /// With `--exec` or `--webhook`: how long the strategy may think about one turn, in
+    /// seconds.
     #[arg(long, value_name = "SECONDS", default_value_t = 30)]
     pub turn_timeout: u64,
     /// `simple` polygons, or polygons with `holes`.
@@ -125,10 +132,11 @@ fn parse_box(text: &str) -> Result<(u32, u32), String> {
 impl HuntArgs {
     /// The strategy's name in lines and results: the bundled name, or the program's.
     fn label(&self) -> String {
-        match (&self.strategy, &self.exec) {
-            (Some(name), _) => name.clone(),
-            (None, Some(exec)) => player_name(exec),
-            (None, None) => String::new(),
+        match (&self.strategy, &self.exec, &self.webhook) {
+            (Some(name), _, _) => name.clone(),
+            (None, Some(exec), _) => player_name(exec),
+            (None, None, Some(url)) => url.clone(),
+            (None, None, None) => String::new(),
         }
     }
 
@@ -208,24 +216,130 @@ impl Player for BridgePlayer {
     }
 }
 
-/// The player of one job: the bundled strategy, or the program on `server`.
+/// A strategy served at a URL as the hunt's player: each polygon is a `grid/map@1` game on
+/// `server`, each turn a webhook request as a tournament sends it, the answer's moves sent to
+/// the game. A webhook that fails every attempt, answers nonsense or moves illegally stops
+/// the hunt, which names the polygon.
+struct WebhookPlayer {
+    url: String,
+    server: String,
+    turn_timeout: Duration,
+    caller: crate::tournament::webhook::WebhookCaller,
+    runtime: tokio::runtime::Handle,
+}
+
+/// Attempts per webhook turn, as a tournament's default.
+const WEBHOOK_ATTEMPTS: u32 = 3;
+
+impl WebhookPlayer {
+    /// Plays the polygon of `rows` to its end: the game (`None` when Ctrl-C stopped it).
+    async fn play(&self, rows: &str) -> Result<Option<super::play::Played>, String> {
+        use crate::tournament::webhook::WebhookRequest;
+        let client = lowerbound_client::Client::new(&self.server);
+        let request = super::play::create_request(
+            "grid/map@1",
+            &[format!("rows={rows}")],
+            None,
+            &format!("hunt {}", self.url),
+        )
+        .map_err(|e| e.to_string())?;
+        let mut session = client.create(&request).await.map_err(|e| e.to_string())?;
+        let mut observation = session.created["observation"].clone();
+        let outcome = async {
+            while session.status == "running" {
+                let turn = WebhookRequest {
+                    tournament: String::new(),
+                    entrant: "hunt".into(),
+                    game: session.id.clone(),
+                    adversary: "grid/map@1".into(),
+                    params: session.created["params"].clone(),
+                    seed: session.created["seed"].as_u64().unwrap_or(0),
+                    seq: session.seq,
+                    observation: observation.clone(),
+                    resumed: false,
+                };
+                let reply = self
+                    .caller
+                    .ask(
+                        &self.url,
+                        &turn,
+                        self.turn_timeout,
+                        WEBHOOK_ATTEMPTS,
+                        || async { !interrupted() },
+                    )
+                    .await
+                    .map_err(|e| e.to_string())?;
+                let Some(reply) = reply else {
+                    return Ok(None);
+                };
+                match session.send(reply.moves).await.map_err(|e| e.to_string())? {
+                    lowerbound_client::Outcome::Reply(r) => observation = r["observation"].clone(),
+                    lowerbound_client::Outcome::Illegal(problem) => {
+                        return Err(format!(
+                            "the webhook's moves at seq {} were refused: {}",
+                            turn.seq, problem["detail"]
+                        ));
+                    }
+                }
+            }
+            Ok(Some(()))
+        }
+        .await;
+        if !matches!(outcome, Ok(Some(()))) {
+            session.resign_if_running().await;
+        }
+        if outcome?.is_none() {
+            return Ok(None);
+        }
+        let result = session.result().await.map_err(|e| e.to_string())?;
+        Ok(Some(super::play::Played {
+            id: session.id.clone(),
+            status: session.status.clone(),
+            result,
+        }))
+    }
+}
+
+impl Player for WebhookPlayer {
+    fn steps(&mut self, polygon: &Polygon, start: Cell) -> Result<Option<u64>, String> {
+        if interrupted() {
+            return Ok(None);
+        }
+        let rows =
+            serde_json::to_string(&polygon.drawing(start).rows).map_err(|e| e.to_string())?;
+        Ok(self
+            .runtime
+            .block_on(self.play(&rows))?
+            .filter(|played| played.status == "finished")
+            .and_then(|played| played.result["steps"].as_u64()))
+    }
+}
+
+/// The player of one job: the bundled strategy, or the program or webhook on `server`.
 fn player(
     args: &HuntArgs,
     seed: u64,
     server: Option<&str>,
     runtime: &tokio::runtime::Handle,
 ) -> Result<Box<dyn Player>, String> {
-    match (&args.strategy, &args.exec, server) {
-        (Some(name), _, _) => Ok(Box::new(
+    match (&args.strategy, &args.exec, &args.webhook, server) {
+        (Some(name), _, _, _) => Ok(Box::new(
             Bundled::new(name, seed).map_err(|e| e.to_string())?,
         )),
-        (None, Some(exec), Some(server)) => Ok(Box::new(BridgePlayer {
+        (None, Some(exec), _, Some(server)) => Ok(Box::new(BridgePlayer {
             exec: exec.clone(),
             server: server.to_string(),
             turn_timeout: args.turn_timeout,
             runtime: runtime.clone(),
         })),
-        _ => Err("a program is hunted on a server, and none is running".into()),
+        (None, None, Some(url), Some(server)) => Ok(Box::new(WebhookPlayer {
+            url: url.clone(),
+            server: server.to_string(),
+            turn_timeout: Duration::from_secs(args.turn_timeout),
+            caller: crate::tournament::webhook::WebhookCaller::new(),
+            runtime: runtime.clone(),
+        })),
+        _ => Err("a program or a webhook is hunted on a server, and none is running".into()),
     }
 }
 
@@ -488,8 +602,21 @@ async fn replay_on(server: &str, args: &HuntArgs, worst: &Scored) -> Result<Valu
         seed: Some(args.seed),
         ..GameArgs::new("grid/map@1", &[&format!("rows={rows}")], server)
     };
-    let played = match (&args.strategy, &args.exec) {
-        (Some(strategy), _) => {
+    let played = match (&args.strategy, &args.exec, &args.webhook) {
+        (None, None, Some(url)) => {
+            let player = WebhookPlayer {
+                url: url.clone(),
+                server: server.to_string(),
+                turn_timeout: Duration::from_secs(args.turn_timeout),
+                caller: crate::tournament::webhook::WebhookCaller::new(),
+                runtime: tokio::runtime::Handle::current(),
+            };
+            player
+                .play(&rows)
+                .await?
+                .ok_or("the replay was interrupted")?
+        }
+        (Some(strategy), _, _) => {
             let play = PlayArgs {
                 strategy: strategy.clone(),
                 game,
@@ -497,12 +624,12 @@ async fn replay_on(server: &str, args: &HuntArgs, worst: &Scored) -> Result<Valu
             };
             play_game(&play).await.map_err(|e| e.to_string())?
         }
-        (None, Some(exec)) => {
+        (None, Some(exec), _) => {
             let mut bridge = BridgeArgs::new(exec, game);
             bridge.turn_timeout = args.turn_timeout;
             bridge_game(&bridge).await.map_err(|e| e.to_string())?
         }
-        (None, None) => return Err("no strategy to replay".into()),
+        (None, None, None) => return Err("no strategy to replay".into()),
     };
     let ratio = &played.result["ratio"];
     let ours = serde_json::to_value(&worst.ratio).map_err(|e| e.to_string())?;
@@ -581,8 +708,9 @@ pub async fn run(args: &HuntArgs) -> ExitCode {
         }
     });
     // A program's games need a server: the one given, else one of the hunt's own.
-    let own = match (&args.exec, &args.server, args.method) {
-        (Some(_), None, MethodArg::Local | MethodArg::Random) => match OwnServer::start().await {
+    let outside = args.exec.is_some() || args.webhook.is_some();
+    let own = match (outside, &args.server, args.method) {
+        (true, None, MethodArg::Local | MethodArg::Random) => match OwnServer::start().await {
             Ok(own) => Some(own),
             Err(e) => {
                 eprintln!("lowerbound hunt: {e}");

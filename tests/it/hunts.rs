@@ -227,3 +227,64 @@ async fn a_hunt_goes_on_after_its_server_restarts() {
     );
     app.stop().await;
 }
+
+/// `lowerbound hunt --webhook URL`: a strategy served at a URL (the tournaments' webhook
+/// protocol; this one is DFS and fails or stalls its first answer now and then, which the
+/// retries absorb) is hunted on games of the server given, and the worst polygon is replayed
+/// there: DFS's 2C - 2 steps, the server's certified ratio.
+#[tokio::test]
+async fn a_webhook_strategy_is_hunted_on_the_server() {
+    use crate::tournament::{SharedHook, flaky_dfs, serve};
+    let hook = serve(
+        axum::Router::new()
+            .route("/play", axum::routing::post(flaky_dfs))
+            .with_state(SharedHook::default()),
+    )
+    .await;
+    let app = TestApp::start().await;
+    let out = tokio::process::Command::new(env!("CARGO_BIN_EXE_lowerbound"))
+        .args([
+            "hunt",
+            "--webhook",
+            &format!("{hook}/play"),
+            "--turn-timeout",
+            "1",
+        ])
+        .args(["--cells", "12", "--games", "12", "--seed", "3", "--json"])
+        .args(["--server", &app.url])
+        .output()
+        .await
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let found: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cells = found["cells"].as_u64().unwrap();
+    assert_eq!(found["steps"].as_u64(), Some(2 * cells - 2), "{found}");
+    let id = found["game"]["id"].as_str().unwrap();
+    let result = game_result(&app, id).await;
+    assert_eq!(result["ratio"]["num"], found["ratio"]["num"]);
+    assert_eq!(result["ratio"]["den"], found["ratio"]["den"]);
+    // A URL where nothing answers stops the hunt, naming the polygon.
+    let out = tokio::process::Command::new(env!("CARGO_BIN_EXE_lowerbound"))
+        .args([
+            "hunt",
+            "--webhook",
+            "http://127.0.0.1:9/none",
+            "--turn-timeout",
+            "1",
+        ])
+        .args(["--games", "2", "--server", &app.url])
+        .output()
+        .await
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("could not play the polygon") && stderr.contains("webhook failed"),
+        "{stderr}"
+    );
+    app.stop().await;
+}
