@@ -653,50 +653,6 @@ async fn replay_on(server: &str, args: &HuntArgs, worst: &Scored) -> Result<Valu
     }))
 }
 
-/// A server the hunt starts on loopback for a program's games when none is given: a
-/// temporary SQLite file (durability is not needed for games no one keeps), no rate limits
-/// (all its games come from the hunt), stopped when the hunt ends.
-struct OwnServer {
-    url: String,
-    stop: Option<tokio::sync::oneshot::Sender<()>>,
-    task: tokio::task::JoinHandle<Result<(), crate::RunError>>,
-    _dir: tempfile::TempDir,
-}
-
-impl OwnServer {
-    async fn start() -> Result<OwnServer, String> {
-        let dir = tempfile::tempdir().map_err(|e| format!("no temporary directory: {e}"))?;
-        let database = format!(
-            "sqlite://{}?mode=rwc&synchronous=off",
-            dir.path().join("hunt.db").display()
-        );
-        let mut config = crate::Config::new(database);
-        config.limits.requests_per_second = 0;
-        config.limits.ws_messages_per_second = 0;
-        let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
-            .await
-            .map_err(|e| format!("cannot listen on loopback: {e}"))?;
-        let addr = listener.local_addr().map_err(|e| e.to_string())?;
-        let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-        let task = tokio::spawn(crate::run(config, listener, async {
-            let _ = stopped.await;
-        }));
-        Ok(OwnServer {
-            url: format!("http://{addr}"),
-            stop: Some(stop),
-            task,
-            _dir: dir,
-        })
-    }
-
-    async fn stop(mut self) {
-        if let Some(stop) = self.stop.take() {
-            let _ = stop.send(());
-        }
-        let _ = (&mut self.task).await;
-    }
-}
-
 /// `lowerbound hunt`.
 pub async fn run(args: &HuntArgs) -> ExitCode {
     tokio::spawn(async {
@@ -710,13 +666,15 @@ pub async fn run(args: &HuntArgs) -> ExitCode {
     // A program's games need a server: the one given, else one of the hunt's own.
     let outside = args.exec.is_some() || args.webhook.is_some();
     let own = match (outside, &args.server, args.method) {
-        (true, None, MethodArg::Local | MethodArg::Random) => match OwnServer::start().await {
-            Ok(own) => Some(own),
-            Err(e) => {
-                eprintln!("lowerbound hunt: {e}");
-                return ExitCode::FAILURE;
+        (true, None, MethodArg::Local | MethodArg::Random) => {
+            match crate::TemporaryServer::start().await {
+                Ok(own) => Some(own),
+                Err(e) => {
+                    eprintln!("lowerbound hunt: cannot start a server for the games: {e}");
+                    return ExitCode::FAILURE;
+                }
             }
-        },
+        }
         _ => None,
     };
     let server = args

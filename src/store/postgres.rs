@@ -45,7 +45,7 @@ pub(super) const MIGRATIONS: &[(i64, &str, &str)] = &[
     ),
     (
         6,
-        "every ending, running games by client",
+        "endings and running games by client",
         include_str!("../../migrations/postgres/0006_endings_and_running_games_by_client.sql"),
     ),
     (

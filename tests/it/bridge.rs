@@ -386,3 +386,73 @@ async fn the_smoke_table_shows_decimals_and_the_json_exact_fractions() {
         );
     }
 }
+
+/// Ctrl-C (SIGINT) during a bridged game stops the bridge at once; the game it leaves is
+/// resigned (its place given back), and the message names it.
+#[tokio::test]
+async fn an_interrupted_bridge_resigns_its_game_and_names_it() {
+    let server = TemporaryServer::start().await.unwrap();
+    let child = tokio::process::Command::new(env!("CARGO_BIN_EXE_lowerbound"))
+        .args([
+            "bridge",
+            "--exec",
+            "sleep 30",
+            "--adversary",
+            "grid/corridor-2@1",
+        ])
+        .args(["--server", &server.url])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id().unwrap().to_string();
+    // Once the game exists (the program is thinking), interrupt.
+    let http = lowerbound_client::http_client();
+    let listed = || async {
+        let body: serde_json::Value = http
+            .get(format!("{}/v1/games?status=running", server.url))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        body["games"].as_array().cloned().unwrap_or_default()
+    };
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    let game = loop {
+        if let Some(g) = listed().await.first() {
+            break g["id"].as_str().unwrap().to_string();
+        }
+        assert!(std::time::Instant::now() < deadline, "no game was created");
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    };
+    let started = std::time::Instant::now();
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().await.unwrap();
+    assert!(
+        started.elapsed().as_secs_f64() < 5.0,
+        "the bridge took long to stop"
+    );
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&game),
+        "the message names the game: {stderr}"
+    );
+    assert!(listed().await.is_empty(), "the game is still running");
+    let snapshot: serde_json::Value = http
+        .get(format!("{}/v1/games/{game}", server.url))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(snapshot["status"], "resigned", "{snapshot}");
+    server.stop().await;
+}
