@@ -197,7 +197,7 @@ async fn a_hunt_goes_on_after_its_server_restarts() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("hunts.db");
     let app = TestApp::start_on(db.clone()).await;
-    let spec = json!({"strategy": "greedy", "cells": 30, "games": 6000, "seed": 5});
+    let spec = json!({"strategy": "greedy", "cells": 30, "games": 12000, "seed": 5});
     let (location, _) = start(&app, spec).await;
     tokio::time::sleep(Duration::from_millis(1500)).await;
     let (_, _, midway) = app.get(&location).await;
@@ -214,7 +214,7 @@ async fn a_hunt_goes_on_after_its_server_restarts() {
         family: Family::Simple,
         max_cells: 30,
         bounding_box: None,
-        games: 6000,
+        games: 12000,
         seed: 5,
         method: Method::Local,
     })
