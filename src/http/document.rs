@@ -668,10 +668,13 @@ fn handshake_headers() -> Vec<Value> {
                "description": description})
     };
     vec![
+        // As the server reads them: `Connection` holding `upgrade` in any case, `Upgrade`
+        // equal to `websocket` in any case, the version 13, and a key of any form (RFC 6455
+        // asks for 16 random bytes in base64; the server answers whatever it is sent).
         header(
             "Connection",
-            json!({"type": "string", "pattern": "(^|[ ,])[Uu][Pp][Gg][Rr][Aa][Dd][Ee]($|[ ,])"}),
-            "A list holding the token `Upgrade`.",
+            json!({"type": "string", "pattern": "[Uu][Pp][Gg][Rr][Aa][Dd][Ee]"}),
+            "Holds `Upgrade` (in any case), e.g. `Upgrade` or `keep-alive, Upgrade`.",
         ),
         header(
             "Upgrade",
@@ -685,8 +688,9 @@ fn handshake_headers() -> Vec<Value> {
         ),
         header(
             "Sec-WebSocket-Key",
-            json!({"type": "string", "pattern": "^[A-Za-z0-9+/]{22}==$"}),
-            "16 random bytes in base64, which the 101 answers in `Sec-WebSocket-Accept`.",
+            json!({"type": "string"}),
+            "16 random bytes in base64 (RFC 6455), which the 101 answers in \
+             `Sec-WebSocket-Accept`.",
         ),
     ]
 }

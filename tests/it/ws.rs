@@ -225,3 +225,102 @@ async fn frames_sent_without_waiting_are_answered_in_order_and_stored() {
     assert_eq!(seqs, [0, 1, 2]);
     app.stop().await;
 }
+
+/// The handshake headers the document declares are what the server reads: `Connection`
+/// holding `upgrade` in any case, `Upgrade` equal to `websocket` in any case, version 13, and a
+/// key of any form. Anything else is a 400 before the upgrade.
+#[tokio::test]
+async fn the_handshake_the_document_declares_is_the_one_the_server_takes() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let app = TestApp::start().await;
+    let (status, _, created) = app
+        .call(
+            reqwest::Method::POST,
+            "/v1/games",
+            Some(json!({"adversary": "grid/corridor-2@1"})),
+            None,
+        )
+        .await;
+    assert_eq!(status, 201);
+    let path = format!(
+        "/v1/games/{}/ws?token={}",
+        created["id"].as_str().unwrap(),
+        created["token"].as_str().unwrap()
+    );
+    let addr = app.url.trim_start_matches("http://").to_string();
+    let handshake = |connection: &str, upgrade: &str, version: &str, key: &str| {
+        format!(
+            "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: {connection}\r\nUpgrade: {upgrade}\r\n\
+             Sec-WebSocket-Version: {version}\r\nSec-WebSocket-Key: {key}\r\n\r\n"
+        )
+    };
+    let status_of = |request: String| {
+        let addr = addr.clone();
+        async move {
+            let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();
+            stream.write_all(request.as_bytes()).await.unwrap();
+            let mut buf = [0u8; 64];
+            let n = stream.read(&mut buf).await.unwrap();
+            let head = String::from_utf8_lossy(&buf[..n]).to_string();
+            head.split_whitespace()
+                .nth(1)
+                .unwrap_or_default()
+                .to_string()
+        }
+    };
+    for (connection, upgrade, version, key, expected) in [
+        (
+            "Upgrade",
+            "websocket",
+            "13",
+            "dGhlIHNhbXBsZSBub25jZQ==",
+            "101",
+        ),
+        ("keep-alive, UPGRADE", "WebSocket", "13", "\"&o", "101"),
+        (
+            "keep-alive",
+            "websocket",
+            "13",
+            "dGhlIHNhbXBsZSBub25jZQ==",
+            "400",
+        ),
+        (
+            "Upgrade",
+            "websocket2",
+            "13",
+            "dGhlIHNhbXBsZSBub25jZQ==",
+            "400",
+        ),
+        (
+            "Upgrade",
+            "websocket",
+            "12",
+            "dGhlIHNhbXBsZSBub25jZQ==",
+            "400",
+        ),
+    ] {
+        assert_eq!(
+            status_of(handshake(connection, upgrade, version, key)).await,
+            expected,
+            "Connection: {connection}, Upgrade: {upgrade}, version {version}, key {key}"
+        );
+    }
+    let doc: Value = serde_json::from_str(&lowerbound::openapi_json()).unwrap();
+    let params = doc["paths"]["/v1/games/{id}/ws"]["get"]["parameters"]
+        .as_array()
+        .unwrap();
+    for name in [
+        "Connection",
+        "Upgrade",
+        "Sec-WebSocket-Version",
+        "Sec-WebSocket-Key",
+    ] {
+        assert!(
+            params
+                .iter()
+                .any(|p| p["name"] == name && p["in"] == "header" && p["required"] == true),
+            "{name} is not a required header of the socket route"
+        );
+    }
+    app.stop().await;
+}

@@ -486,7 +486,12 @@ impl Session {
         if self.status == "running"
             && let Err(e) = self.resign().await
         {
-            eprintln!("could not resign game {}: {e}", self.id);
+            eprintln!(
+                "could not resign game {} ({e}): it stays running until the server's idle \
+                 timeout ends it; resume it, or resign it (POST /v1/games/{}/resign), with its \
+                 token {}",
+                self.id, self.id, self.token
+            );
         }
     }
 
