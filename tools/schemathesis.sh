@@ -210,9 +210,9 @@ checks.positive_data_acceptance.expected-statuses = ["200", "401", "404", "410"]
 include-operation-id = ["cancel_tournament", "next_game"]
 checks.positive_data_acceptance.expected-statuses = ["200", "401", "404"]
 
-# The WebSocket route is tested as far as HTTP goes: the handshake. The hooks add the
-# handshake headers the document does not declare (Connection, Upgrade, Sec-WebSocket-*) and
-# close the connection after a 101, which requests would otherwise reuse for the next request
+# The WebSocket route is tested as far as HTTP goes: the handshake, whose headers the
+# document declares (Connection, Upgrade, Sec-WebSocket-*; the hooks fill in any a positive
+# case lacks). The hooks close the connection after a 101, which requests would otherwise reuse for the next request
 # (written into the WebSocket, that request fails). Its token comes from the creation reply
 # through the document's link. 101 is its success, which schemathesis' not_a_server_error
 # counts as an error by default (it knows only 2xx, 3xx, 4xx); 401 is a wrong token, 404 an

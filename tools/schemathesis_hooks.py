@@ -23,8 +23,9 @@ them accepts an answer or drops a failure (no `filter_failure`, no status lists)
    carrying explicit credentials, so schemathesis' `ignored_auth` check probes it for real
    (the same request without a token and with a wrong one must get 401) instead of counting
    the link's token as made up.
-4. The WebSocket route. A request to it carries the WebSocket handshake headers (RFC 6455)
-   where the document does not generate them, and a `101 Switching Protocols` reply closes
+4. The WebSocket route. A positive request to it carries the WebSocket handshake headers
+   (RFC 6455; the document declares them) even where schemathesis left one out, and a
+   `101 Switching Protocols` reply closes
    its connection: requests/urllib3 would otherwise put the upgraded connection back into its
    pool and write the next HTTP request into the WebSocket.
 5. Creation bodies keep the rules across fields that JSON Schema cannot state and that
