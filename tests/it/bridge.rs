@@ -408,16 +408,18 @@ async fn an_interrupted_bridge_resigns_its_game_and_names_it() {
     let pid = child.id().unwrap().to_string();
     // Once the game exists (the program is thinking), interrupt.
     let http = lowerbound_client::http_client();
+    let get = |path: String| {
+        let request = http.get(format!("{}{path}", server.url));
+        async move {
+            let body: serde_json::Value = request.send().await.unwrap().json().await.unwrap();
+            body
+        }
+    };
     let listed = || async {
-        let body: serde_json::Value = http
-            .get(format!("{}/v1/games?status=running", server.url))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
-        body["games"].as_array().cloned().unwrap_or_default()
+        get("/v1/games?status=running".into()).await["games"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default()
     };
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
     let game = loop {
@@ -445,14 +447,7 @@ async fn an_interrupted_bridge_resigns_its_game_and_names_it() {
         "the message names the game: {stderr}"
     );
     assert!(listed().await.is_empty(), "the game is still running");
-    let snapshot: serde_json::Value = http
-        .get(format!("{}/v1/games/{game}", server.url))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let snapshot = get(format!("/v1/games/{game}")).await;
     assert_eq!(snapshot["status"], "resigned", "{snapshot}");
     server.stop().await;
 }
