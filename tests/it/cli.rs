@@ -228,3 +228,33 @@ fn hunt_takes_a_program_and_proves_the_worst_of_a_box() {
     server.kill().unwrap();
     let _ = server.wait();
 }
+
+/// Where OPT is not proven (SmartDFS on `room-32-32-4`: a witness of 860 against a lower bound
+/// of 764), `play` shows the ratio as the range it is, never as a certified ratio.
+#[test]
+fn play_shows_an_unproven_opt_as_a_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut server, url) = serve(dir.path());
+    let out = Command::new(BIN)
+        .args(["play", "smartdfs", "--adversary", "grid/map@1"])
+        .args(["--param", "map=room-32-32-4", "--server", &url])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let ratio = text
+        .lines()
+        .find(|l| l.starts_with("ratio"))
+        .unwrap_or_else(|| panic!("no ratio line: {text}"));
+    assert!(
+        ratio.contains("at least") && ratio.contains("at most") && ratio.contains("not proven"),
+        "{ratio}"
+    );
+    assert!(!text.contains("certified ratio"), "{text}");
+    server.kill().unwrap();
+    let _ = server.wait();
+}
