@@ -925,3 +925,110 @@ async fn every_answer_of_the_hunt_routes_is_what_the_document_says() {
     assert_eq!(status, 404);
     app.stop().await;
 }
+
+/// Every rule api/README.md lists as one JSON Schema cannot state: a request the document's
+/// schema accepts, which the server refuses with 400 `validation_failed` naming the rule.
+#[tokio::test]
+async fn each_listed_cross_field_rule_is_schema_valid_and_refused_with_its_rule() {
+    let app = TestApp::start().await;
+    let c = Contract::new();
+    let request_schema = |path: &str| {
+        let mut schema = c.doc.clone();
+        schema["$ref"] = json!(format!(
+            "#/paths/{}/post/requestBody/content/application~1json/schema",
+            escape(path)
+        ));
+        jsonschema::options()
+            .with_draft(jsonschema::Draft::Draft202012)
+            .build(&schema)
+            .unwrap()
+    };
+    let cases = [
+        (
+            "/v1/games",
+            json!({"adversary": "grid/map@1", "params": {"map": "empty-8-8", "rows": ["S."]}}),
+            "exactly one of `map` and `rows`",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "grid/map@1", "params": {"rows": ["S..", "."]}}),
+            "all rows must have the same length",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "grid/map@1", "params": {"rows": ["S.S"]}}),
+            "exactly one start cell `S`",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "grid/map@1", "params": {"rows": ["S.."], "start": [0, 0]}}),
+            "`start` ([0,0]) goes with a named map",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "grid/random@1", "params": {"cells": 40, "holes": 3}}),
+            "holes",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "line/door@1", "params": {"model": "none", "delta": "1/10"}}),
+            "delta must be 0 when model is \"none\"",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "line/door@1", "params": {"model": "symmetric", "delta": "3/2"}}),
+            "delta must be a rational in (0, 1)",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "rays/star@1", "params": {"rays": 6, "model": "none", "delta": "0", "horizon": 2}}),
+            "no threshold for rays = 6",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "grid/corridor-2@1", "pace_ms": 10}),
+            "`pace_ms` goes with `house`",
+        ),
+        (
+            "/v1/games",
+            json!({"adversary": "line/door@1", "params": {"model": "symmetric", "delta": "1/10"}, "house": "geometric:2"}),
+            "no line strategy \"geometric:2\"",
+        ),
+        (
+            "/v1/tournaments",
+            json!({"name": "t", "entrants": [{"name": "w", "version": "1", "kind": "webhook", "url": "http://xn--zz"}], "cells": [square()]}),
+            "is not a URL",
+        ),
+        (
+            "/v1/tournaments",
+            json!({"name": "t", "entrants": [{"name": "w", "version": "1", "kind": "house", "strategy": "doubling"}], "cells": [square()]}),
+            "no grid strategy \"doubling\"",
+        ),
+        (
+            "/v1/hunts",
+            json!({"strategy": "dfs", "method": "exact"}),
+            "give `box`",
+        ),
+        (
+            "/v1/hunts",
+            json!({"strategy": "dfs", "method": "exact", "box": {"rows": 7, "cols": 8}}),
+            "2 to 49 cells",
+        ),
+    ];
+    for (path, body, rule) in cases {
+        let errors: Vec<String> = request_schema(path)
+            .iter_errors(&body)
+            .map(|e| format!("{e} at {}", e.instance_path()))
+            .collect();
+        assert!(errors.is_empty(), "{body} is not schema-valid: {errors:?}");
+        let (status, problem) =
+            call(&app, &c, Method::POST, path, path, Some(body.clone()), None).await;
+        assert_eq!(status, 400, "{body}: {problem}");
+        assert_eq!(problem["code"], "validation_failed");
+        assert!(
+            problem["detail"].as_str().unwrap().contains(rule),
+            "{body}: {problem} does not name {rule:?}"
+        );
+    }
+    app.stop().await;
+}
