@@ -235,12 +235,9 @@ impl HouseGames {
             }
         }
         let this = self.clone();
-        self.tasks.spawn(async move {
-            loop {
-                tokio::select! {
-                    () = this.shutdown.cancelled() => break,
-                    () = tokio::time::sleep(DISCOVER) => {}
-                }
+        crate::every(&self.tasks, self.shutdown.clone(), DISCOVER, move || {
+            let this = this.clone();
+            async move {
                 let stale_before = now_ms() - LEASE.as_millis() as i64;
                 if let Err(e) = this.take_over(stale_before).await {
                     tracing::warn!(error = %e, "cannot look for house games to take over");

@@ -412,14 +412,9 @@ impl Hunts {
             self.take_over(i64::MAX).await;
         }
         let this = self.clone();
-        self.tasks.spawn(async move {
-            loop {
-                tokio::select! {
-                    () = this.shutdown.cancelled() => break,
-                    () = tokio::time::sleep(DISCOVER) => {}
-                }
-                this.take_over(now_ms() - LEASE.as_millis() as i64).await;
-            }
+        crate::every(&self.tasks, self.shutdown.clone(), DISCOVER, move || {
+            let this = this.clone();
+            async move { this.take_over(now_ms() - LEASE.as_millis() as i64).await }
         });
     }
 

@@ -166,6 +166,29 @@ pub async fn run_with_ready(
     Ok(())
 }
 
+/// Runs `step` every `period`, as a task of `tasks`, until `shutdown` is cancelled: the loop
+/// with which the house games, the tournaments and the hunts each look for work another
+/// instance left (a stale lease) or a peer started.
+pub(crate) fn every<F, Fut>(
+    tasks: &TaskTracker,
+    shutdown: CancellationToken,
+    period: std::time::Duration,
+    mut step: F,
+) where
+    F: FnMut() -> Fut + Send + 'static,
+    Fut: Future<Output = ()> + Send,
+{
+    tasks.spawn(async move {
+        loop {
+            tokio::select! {
+                () = shutdown.cancelled() => break,
+                () = tokio::time::sleep(period) => {}
+            }
+            step().await;
+        }
+    });
+}
+
 /// Why the server could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {

@@ -232,6 +232,21 @@ struct WebhookPlayer {
 const WEBHOOK_ATTEMPTS: u32 = 3;
 
 impl WebhookPlayer {
+    fn new(
+        args: &HuntArgs,
+        url: &str,
+        server: &str,
+        runtime: &tokio::runtime::Handle,
+    ) -> WebhookPlayer {
+        WebhookPlayer {
+            url: url.to_string(),
+            server: server.to_string(),
+            turn_timeout: Duration::from_secs(args.turn_timeout),
+            caller: crate::tournament::webhook::WebhookCaller::new(),
+            runtime: runtime.clone(),
+        }
+    }
+
     /// Plays the polygon of `rows` to its end: the game (`None` when Ctrl-C stopped it).
     async fn play(&self, rows: &str) -> Result<Option<super::play::Played>, String> {
         use crate::tournament::webhook::WebhookRequest;
@@ -332,13 +347,9 @@ fn player(
             turn_timeout: args.turn_timeout,
             runtime: runtime.clone(),
         })),
-        (None, None, Some(url), Some(server)) => Ok(Box::new(WebhookPlayer {
-            url: url.clone(),
-            server: server.to_string(),
-            turn_timeout: Duration::from_secs(args.turn_timeout),
-            caller: crate::tournament::webhook::WebhookCaller::new(),
-            runtime: runtime.clone(),
-        })),
+        (None, None, Some(url), Some(server)) => {
+            Ok(Box::new(WebhookPlayer::new(args, url, server, runtime)))
+        }
         _ => Err("a program or a webhook is hunted on a server, and none is running".into()),
     }
 }
@@ -604,14 +615,7 @@ async fn replay_on(server: &str, args: &HuntArgs, worst: &Scored) -> Result<Valu
     };
     let played = match (&args.strategy, &args.exec, &args.webhook) {
         (None, None, Some(url)) => {
-            let player = WebhookPlayer {
-                url: url.clone(),
-                server: server.to_string(),
-                turn_timeout: Duration::from_secs(args.turn_timeout),
-                caller: crate::tournament::webhook::WebhookCaller::new(),
-                runtime: tokio::runtime::Handle::current(),
-            };
-            player
+            WebhookPlayer::new(args, url, server, &tokio::runtime::Handle::current())
                 .play(&rows)
                 .await?
                 .ok_or("the replay was interrupted")?

@@ -244,17 +244,14 @@ impl Tournaments {
             self.join(&id).await?;
         }
         let this = self.clone();
-        self.tasks.spawn(async move {
-            loop {
-                tokio::select! {
-                    () = this.shutdown.cancelled() => break,
-                    () = tokio::time::sleep(DISCOVER) => {}
-                }
+        crate::every(&self.tasks, self.shutdown.clone(), DISCOVER, move || {
+            let this = this.clone();
+            async move {
                 let running = match this.store().running_tournaments().await {
                     Ok(r) => r,
                     Err(e) => {
                         tracing::warn!(error = %e, "cannot list the running tournaments");
-                        continue;
+                        return;
                     }
                 };
                 for id in running {
