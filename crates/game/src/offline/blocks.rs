@@ -14,7 +14,7 @@
 //! corridors, mazes.
 
 use super::graph::{Graph, NONE};
-use super::{Certificate, OptError, certify_whole};
+use super::{Certificate, OptError, ProofLimit, certify_whole};
 use crate::grid::{Cell, Dir, Polygon};
 
 /// The blocks of the connected graph `g`, found by a depth-first search from `root`: each as
@@ -75,7 +75,11 @@ pub(crate) fn blocks(g: &Graph, root: u32) -> Vec<Vec<u32>> {
 
 /// The certificate of `p` from `start` assembled from certificates of its blocks, or `None`
 /// when `p` is a single block (nothing to split) or not connected.
-pub(crate) fn certify_by_blocks(p: &Polygon, start: Cell) -> Option<Result<Certificate, OptError>> {
+pub(crate) fn certify_by_blocks(
+    p: &Polygon,
+    start: Cell,
+    limit: ProofLimit,
+) -> Option<Result<Certificate, OptError>> {
     let g = Graph::new(p);
     let root = *g.index.get(&start)?;
     let found = blocks(&g, root);
@@ -102,7 +106,7 @@ pub(crate) fn certify_by_blocks(p: &Polygon, start: Cell) -> Option<Result<Certi
             }
         } else {
             let piece = Polygon::new(block.iter().map(|&v| g.cells[v as usize]));
-            match certify_whole(&piece, at) {
+            match certify_whole(&piece, at, Some(limit)) {
                 Ok(c) => c,
                 Err(e) => return Some(Err(e)),
             }

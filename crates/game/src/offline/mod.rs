@@ -10,6 +10,8 @@
 //! - [`exact_tour`] and [`exact_completion`] solve small polygons exactly (at most
 //!   [`MAX_EXACT_CELLS`] cells, within a [`SearchLimit`]);
 //! - [`heuristic_tour`] finds good tours of large maps quickly;
+//! - [`certify_opt_with`] proves OPT on large polygons by branch and cut on the tour's
+//!   linear relaxation, its bounds re-checked in exact arithmetic ([`ProofLimit`]);
 //! - [`search_ratio`] scores a walk as a search path (thesis, Chapter 4).
 //!
 //! Everything here is pure and deterministic.
@@ -19,6 +21,7 @@ mod bounds;
 mod exact;
 mod graph;
 mod heuristic;
+mod lp;
 mod witness;
 
 #[cfg(test)]
@@ -29,6 +32,7 @@ pub use exact::{
     MAX_EXACT_CELLS, SearchLimit, exact_completion, exact_completion_walk, exact_tour,
 };
 pub use heuristic::heuristic_tour;
+pub use lp::ProofLimit;
 pub use witness::{WitnessError, verify_witness};
 
 use crate::grid::{Cell, Dir, Polygon};
@@ -70,23 +74,52 @@ pub enum OptError {
     Witness(#[from] WitnessError),
 }
 
-/// The best certificate for a tour of `p` from `start` that can be found quickly.
-///
-/// The witness is the shorter of the heuristic tour and, on polygons of at most
-/// [`MAX_EXACT_CELLS`] cells whose heuristic tour does not already meet the lower bound, an
-/// exact tour found within [`CERTIFY_NODES`] search nodes; in that case OPT is proved by
-/// exhaustive search and becomes the lower bound. When that leaves OPT open, the polygon is
-/// certified block by block (OPT is the sum of the OPTs of the parts that cut cells separate,
-/// `blocks`), which makes it exact whenever every part is small. The witness is always
-/// verified (in release builds too: the check is linear and cheap next to finding the tour),
-/// and an error is returned instead of a certificate that does not check.
+/// The LP budget for a certificate that must not hold a result up: blocks up to 300 cells,
+/// 200 LPs each, which proves OPT on most polygons of that size in well under a second
+/// (BENCHMARKS.md, "Exact OPT"). [`certify_opt`] does not use the LP yet (the server's
+/// results keep today's certificates until the proof can go on in the background).
+pub const CERTIFY: ProofLimit = ProofLimit {
+    max_lps: 200,
+    max_cells: 300,
+};
+
+/// The budget of a proof that may take a while (seconds to minutes at 1 000 cells): what a
+/// server runs in the background.
+pub const PROOF: ProofLimit = ProofLimit {
+    max_lps: 5_000,
+    max_cells: 5_000,
+};
+
+/// The best certificate for a tour of `p` from `start` that can be found quickly:
+/// [`certify_opt_with`] without linear programming ([`ProofLimit::NONE`]).
 pub fn certify_opt(p: &Polygon, start: Cell) -> Result<Certificate, OptError> {
-    let whole = certify_whole(p, start)?;
+    certify_opt_with(p, start, ProofLimit::NONE)
+}
+
+/// A certificate for a tour of `p` from `start`, with up to `limit` of linear programming
+/// per block (see below); deterministic, whatever the machine.
+///
+/// The witness starts as the heuristic tour, the lower bound as the best of [`LowerBounds`].
+/// On polygons of at most [`MAX_EXACT_CELLS`] cells whose tour does not meet the bound, an
+/// exact search within [`CERTIFY_NODES`] nodes may prove OPT. When that leaves OPT open, the
+/// polygon is certified block by block (OPT is the sum of the OPTs of the parts that cut
+/// cells separate, `blocks`), and each block still open is given to the branch and cut on
+/// the tour's linear relaxation (`lp`), whose bounds are checked in exact arithmetic and
+/// whose integral tours become the witness when shorter. The witness is always verified (in
+/// release builds too: the check is linear), and an error is returned instead of a
+/// certificate that does not check.
+pub fn certify_opt_with(
+    p: &Polygon,
+    start: Cell,
+    limit: ProofLimit,
+) -> Result<Certificate, OptError> {
+    let whole = certify_whole(p, start, None)?;
     if whole.exact {
         return Ok(whole);
     }
-    let Some(split) = blocks::certify_by_blocks(p, start) else {
-        return Ok(whole);
+    let Some(split) = blocks::certify_by_blocks(p, start, limit) else {
+        // One block: the linear relaxation of the whole.
+        return certify_whole(p, start, Some(limit));
     };
     let split = split?;
     let lower_bound = whole.lower_bound.max(split.lower_bound);
@@ -105,9 +138,13 @@ pub fn certify_opt(p: &Polygon, start: Cell) -> Result<Certificate, OptError> {
     })
 }
 
-/// [`certify_opt`] of `p` as one piece: the heuristic tour, the counting bounds, and the exact
-/// search on small polygons.
-fn certify_whole(p: &Polygon, start: Cell) -> Result<Certificate, OptError> {
+/// [`certify_opt`] of `p` as one piece: the heuristic tour, the counting bounds, the exact
+/// search on small polygons, and with `lp` the linear relaxation when a gap is left.
+fn certify_whole(
+    p: &Polygon,
+    start: Cell,
+    lp: Option<ProofLimit>,
+) -> Result<Certificate, OptError> {
     if !p.contains(start) {
         return Err(OptError::StartOutside(start));
     }
@@ -122,6 +159,20 @@ fn certify_whole(p: &Polygon, start: Cell) -> Result<Certificate, OptError> {
         lower_bound = lower_bound.max(opt.len() as u64);
         if opt.len() < witness.len() {
             witness = opt;
+        }
+    }
+    if let Some(limit) = lp
+        && (witness.len() as u64) > lower_bound
+        && p.len() <= limit.max_cells
+        && limit.max_lps > 0
+    {
+        let g = Graph::new(p);
+        let proof = lp::prove(&g, g.index[&start], witness.len() as u64, limit);
+        lower_bound = lower_bound.max(proof.lower_bound);
+        if let Some(tour) = proof.tour
+            && tour.len() < witness.len()
+        {
+            witness = tour;
         }
     }
     verify_witness(p, start, &witness)?;

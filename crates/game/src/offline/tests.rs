@@ -587,7 +587,7 @@ fn the_blocks_certificate_is_opt_on_small_polygons() {
         let cells = p.sorted_cells();
         let s = cells[rng.random_range(0..cells.len())];
         let opt = len(&exact_tour(&p, s, SearchLimit::default()).unwrap());
-        let Some(cert) = blocks::certify_by_blocks(&p, s) else {
+        let Some(cert) = blocks::certify_by_blocks(&p, s, ProofLimit::NONE) else {
             continue;
         };
         split += 1;
@@ -622,7 +622,7 @@ fn chained_blocks_get_an_exact_opt() {
     let (p, starts) = Polygon::from_rows(&rows, Cell::ORIGIN);
     let start = starts[0];
     assert_eq!(p.len(), 27);
-    let whole = certify_whole(&p, start).unwrap();
+    let whole = certify_whole(&p, start, None).unwrap();
     assert!(
         !whole.exact,
         "the single search now settles it: pick a harder polygon"
@@ -646,4 +646,183 @@ fn a_long_corridor_of_blocks_certifies_without_recursion() {
     assert!(cert.exact);
     // Each room is a 2x2 square (OPT 4), the corridor between them 99 997 bridges.
     assert_eq!(cert.length, 4 + 4 + 2 * 99_997);
+}
+
+/// OPT by Held-Karp on the cells' shortest-path distances: the shortest closed walk through
+/// every cell is the shortest Hamiltonian cycle of the distance matrix (a walk between two
+/// consecutive first visits is at least their distance). Dynamic programming over subsets of
+/// the cells other than the start, so up to 18 cells; it shares nothing with the LP, the
+/// IDA* or the breadth-first oracle above.
+fn held_karp_opt(p: &Polygon, start: Cell) -> u64 {
+    let cells = p.sorted_cells();
+    assert!(cells.len() <= 18, "Held-Karp is for at most 18 cells");
+    let n = cells.len();
+    if n == 1 {
+        return 0;
+    }
+    let s = cells.iter().position(|&c| c == start).expect("start in p");
+    // The others, numbered 0..k.
+    let others: Vec<usize> = (0..n).filter(|&i| i != s).collect();
+    let k = others.len();
+    let dist: Vec<Vec<u64>> = cells
+        .iter()
+        .map(|&c| {
+            let d = p.bfs(c);
+            cells.iter().map(|q| u64::from(d[q])).collect()
+        })
+        .collect();
+    // best[mask * k + j]: the shortest walk from the start through exactly `mask`, ending on
+    // others[j] (a member of mask).
+    let mut best = vec![u64::MAX; k << k];
+    for j in 0..k {
+        best[(1 << j) * k + j] = dist[s][others[j]];
+    }
+    for mask in 1usize..1 << k {
+        for j in 0..k {
+            let here = best[mask * k + j];
+            if here == u64::MAX || mask & 1 << j == 0 {
+                continue;
+            }
+            for (t, &to) in others.iter().enumerate() {
+                if mask & 1 << t != 0 {
+                    continue;
+                }
+                let next = &mut best[(mask | 1 << t) * k + t];
+                *next = (*next).min(here + dist[others[j]][to]);
+            }
+        }
+    }
+    let full = (1 << k) - 1;
+    (0..k)
+        .map(|j| best[full * k + j].saturating_add(dist[others[j]][s]))
+        .min()
+        .expect("at least one other cell")
+}
+
+/// The LP proof of `p` from its origin with a budget no test polygon needs: (lower bound,
+/// best tour length), every tour it returns verified.
+fn lp_proof(p: &Polygon, start: Cell) -> (u64, u64) {
+    let g = graph::Graph::new(p);
+    let s = g.index[&start];
+    let upper = heuristic_tour(p, start).expect("connected").len() as u64;
+    let proof = lp::prove(
+        &g,
+        s,
+        upper,
+        lp::ProofLimit {
+            max_lps: 1_000_000,
+            max_cells: usize::MAX,
+        },
+    );
+    let length = match &proof.tour {
+        Some(tour) => {
+            verify_witness(p, start, tour).expect("the LP's tour verifies");
+            tour.len() as u64
+        }
+        None => upper,
+    };
+    (proof.lower_bound, length)
+}
+
+#[test]
+fn held_karp_agrees_with_breadth_first_search_on_tiny_polygons() {
+    // The two oracles, on every polyomino of up to 7 cells from its first cell.
+    for size in polyominoes(7) {
+        for cells in size {
+            let p = Polygon::new(cells.iter().copied());
+            let start = p.sorted_cells()[0];
+            assert_eq!(
+                held_karp_opt(&p, start),
+                brute_force_opt(&p, start),
+                "{cells:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_lp_proof_meets_held_karp_up_to_18_cells() {
+    let mut rng = Pcg64::seed_from_u64(34);
+    let mut with_gap = 0;
+    for i in 0..90 {
+        let n = 4 + i % 15;
+        let p = random_polyomino(&mut rng, n, false);
+        let start = p.sorted_cells()[i % p.len()];
+        let opt = held_karp_opt(&p, start);
+        let (lower, length) = lp_proof(&p, start);
+        assert_eq!(
+            (lower, length),
+            (opt, opt),
+            "polygon {:?} from {start}",
+            p.sorted_cells()
+        );
+        with_gap += u32::from(LowerBounds::of(&p).best() < opt);
+        // The certificate with the LP never claims more than Held-Karp allows.
+        let c = certify_opt_with(&p, start, CERTIFY).unwrap();
+        assert!(c.lower_bound <= opt && opt <= c.length);
+        assert!(!c.exact || c.length == opt);
+    }
+    // The sample is worth something only if the counting bounds miss OPT on part of it.
+    assert!(
+        with_gap >= 10,
+        "only {with_gap} polygons beyond the counting bounds"
+    );
+}
+
+/// Issue 34, item 3: not yet within a test's time (over 200 s at the test profile's
+/// opt-level 1); run with `cargo test --release -p lowerbound-game --lib -- --ignored
+/// first_1000_seeds`.
+#[test]
+#[ignore = "over 200 s at opt-level 1: issue 34 item 3 is open"]
+fn the_lp_proof_is_opt_on_the_random_maps_first_1000_seeds_at_30_cells() {
+    use crate::adversary::random::random_polygon;
+    let mut beyond_counting = 0;
+    for seed in 0..1000 {
+        let holes = seed % 2;
+        let p = random_polygon(30, holes, seed).expect("the generator makes 30 cells with a hole");
+        let (lower, length) = lp_proof(&p, Cell::ORIGIN);
+        assert_eq!(lower, length, "seed {seed} holes {holes}: not proved");
+        // The independent oracle: the exhaustive IDA* over visited sets.
+        let opt = exact_tour(&p, Cell::ORIGIN, SearchLimit::nodes(50_000_000))
+            .expect("30 cells within the budget")
+            .len() as u64;
+        assert_eq!(length, opt, "seed {seed} holes {holes}");
+        beyond_counting += u32::from(LowerBounds::of(&p).best() < opt);
+    }
+    assert!(beyond_counting >= 50, "{beyond_counting}");
+}
+
+#[test]
+fn the_lp_bound_is_exact_arithmetic_and_never_above_opt_when_stopped_early() {
+    // A budget of a single LP leaves the root unproved: the bound is whatever was proved,
+    // and never above OPT.
+    let mut rng = Pcg64::seed_from_u64(7);
+    for i in 0..60 {
+        let p = random_polyomino(&mut rng, 10 + i % 9, false);
+        let start = p.sorted_cells()[0];
+        let opt = held_karp_opt(&p, start);
+        let g = graph::Graph::new(&p);
+        for budget in [1, 2, 5, 20] {
+            let proof = lp::prove(
+                &g,
+                g.index[&start],
+                2 * (p.len() as u64 - 1),
+                lp::ProofLimit {
+                    max_lps: budget,
+                    max_cells: usize::MAX,
+                },
+            );
+            assert!(
+                proof.lower_bound <= opt,
+                "budget {budget}: {} > {opt}",
+                proof.lower_bound
+            );
+            assert_eq!(proof.lower_bound % 2, 0);
+            assert!(
+                proof.lps <= budget + 2,
+                "{} LPs for a budget of {budget}",
+                proof.lps
+            );
+        }
+    }
 }

@@ -1,0 +1,137 @@
+//! Exact OPT at scale: how often the certificate is exact, and how long it takes, on
+//! `grid/random@1` polygons and the bundled maps, before (counting bounds, exact search of
+//! small polygons, blocks) and with the branch and cut on the tour's linear relaxation.
+//!
+//! Run: `cargo bench --bench opt -- [--seeds N] [--sizes 100,200,500,1000] [--lps N]
+//! [--maps]`. One line per size and hole count, as a Markdown table row (BENCHMARKS.md,
+//! "Exact OPT"); a progress line per polygon on standard error. Times are wall time of one
+//! thread; the LP budget is deterministic, so the exact shares are the same on every machine.
+
+use lowerbound::game::adversary::map::{BUNDLED_MAPS, GridMap, MapAdversary};
+use lowerbound::game::adversary::random::random_polygon;
+use lowerbound::game::grid::{Cell, Polygon};
+use lowerbound::game::offline::{self, ProofLimit};
+use std::time::Instant;
+
+struct Args {
+    seeds: u64,
+    sizes: Vec<u64>,
+    limit: ProofLimit,
+    maps: bool,
+}
+
+fn args() -> Args {
+    let mut args = Args {
+        seeds: 100,
+        sizes: vec![100, 200, 500, 1000],
+        limit: offline::PROOF,
+        maps: false,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut value = || it.next().unwrap_or_else(|| panic!("{a} needs a value"));
+        match a.as_str() {
+            "--seeds" => args.seeds = value().parse().expect("--seeds N"),
+            "--sizes" => {
+                args.sizes = value()
+                    .split(',')
+                    .map(|s| s.parse().expect("--sizes A,B,..."))
+                    .collect()
+            }
+            "--lps" => args.limit.max_lps = value().parse().expect("--lps N"),
+            "--maps" => args.maps = true,
+            // cargo bench passes --bench.
+            _ => {}
+        }
+    }
+    args
+}
+
+/// One polygon certified both ways: (exact before, seconds before, exact now, seconds now,
+/// gap now).
+fn measure(p: &Polygon, limit: ProofLimit) -> (bool, f64, bool, f64, u64) {
+    let t = Instant::now();
+    let before = offline::certify_opt_with(p, Cell::ORIGIN, ProofLimit::NONE).expect("certified");
+    let before_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let now = offline::certify_opt_with(p, Cell::ORIGIN, limit).expect("certified");
+    let now_s = t.elapsed().as_secs_f64();
+    assert!(now.lower_bound >= before.lower_bound && now.length <= before.length);
+    (
+        before.exact,
+        before_s,
+        now.exact,
+        now_s,
+        now.length - now.lower_bound,
+    )
+}
+
+fn median_and_worst(mut times: Vec<f64>) -> (f64, f64) {
+    times.sort_by(f64::total_cmp);
+    (times[times.len() / 2], times[times.len() - 1])
+}
+
+fn main() {
+    let args = args();
+    println!(
+        "| cells | holes | polygons | exact before | median / worst before (s) | exact now | median / worst now (s) | gaps left |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for &cells in &args.sizes {
+        for holes in [0, cells / 20] {
+            let mut rows = Vec::new();
+            for seed in 0..args.seeds {
+                let p = random_polygon(cells, holes, seed).expect("a random polygon");
+                let row = measure(&p, args.limit);
+                eprintln!(
+                    "{cells} cells {holes} holes seed {seed}: exact {} -> {}, {:.3} s",
+                    row.0, row.2, row.3
+                );
+                rows.push(row);
+            }
+            let exact_before = rows.iter().filter(|r| r.0).count();
+            let exact_now = rows.iter().filter(|r| r.2).count();
+            let before = median_and_worst(rows.iter().map(|r| r.1).collect());
+            let now = median_and_worst(rows.iter().map(|r| r.3).collect());
+            let mut gaps: Vec<u64> = rows.iter().filter(|r| !r.2).map(|r| r.4).collect();
+            gaps.sort_unstable();
+            println!(
+                "| {cells} | {holes} | {} | {exact_before} | {:.3} / {:.3} | {exact_now} | {:.3} / {:.3} | {gaps:?} |",
+                rows.len(),
+                before.0,
+                before.1,
+                now.0,
+                now.1
+            );
+        }
+    }
+    if args.maps {
+        println!();
+        println!(
+            "| map | cells | before: lower bound .. tour (s) | now: lower bound .. tour (s) |"
+        );
+        println!("|---|---|---|---|");
+        for (name, _) in BUNDLED_MAPS {
+            let map = GridMap::bundled(name).expect("a bundled map");
+            let start = map.default_start().expect("a free cell");
+            let p = MapAdversary::new(map, start)
+                .expect("a valid start")
+                .reachable_polygon();
+            let t = Instant::now();
+            let before =
+                offline::certify_opt_with(&p, Cell::ORIGIN, ProofLimit::NONE).expect("certified");
+            let before_s = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let now = offline::certify_opt_with(&p, Cell::ORIGIN, args.limit).expect("certified");
+            let now_s = t.elapsed().as_secs_f64();
+            println!(
+                "| {name} | {} | {} .. {} ({before_s:.3}) | {} .. {} ({now_s:.3}) |",
+                p.len(),
+                before.lower_bound,
+                before.length,
+                now.lower_bound,
+                now.length
+            );
+        }
+    }
+}

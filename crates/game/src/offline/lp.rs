@@ -1,0 +1,550 @@
+//! OPT proved by linear programming: branch and cut over how often a tour uses each edge.
+//!
+//! A tour is a closed walk, so the moves it makes along each edge e of the cell graph form a
+//! connected Eulerian multigraph on all the cells; conversely every such multigraph is walked
+//! by an Euler circuit from the start. A shortest one never uses an edge three times or more
+//! (dropping two copies keeps it Eulerian and connected), so **OPT is the least sum of x_e over
+//! x_e in {0, 1, 2} with every cut x(δ(S)) >= 2 and every degree even**. Its linear relaxation,
+//! x_e in [0, 2] with the degree rows x(δ(v)) >= 2 and the subtour cuts x(δ(S)) >= 2 found as
+//! they are violated, already contains the three counting bounds ([`LowerBounds`]: each
+//! cell's degree row, the cuts around a cut cell, and on a bipartite graph the fact that the
+//! edges' total degree is the same on both colours), and is usually much stronger.
+//!
+//! The LP is solved in floating point by `microlp`, which is not a proof. Each node's bound is
+//! therefore re-derived exactly: its dual values are rounded to fractions with denominator
+//! 2^32, signs forced, and weak duality evaluated in integers (a dual of the wrong size makes
+//! the bound weaker, never wrong). Every tour's length is even (the grid is bipartite), so a
+//! bound L proves 2⌈L/2⌉. Branching splits the integer points exactly: on a fractional x_e
+//! (x_e <= ⌊v⌋ or >= ⌈v⌉), and on an integral solution with an odd degree d at a cell
+//! (degree <= d - 1 or >= d + 1). The proof is complete when every leaf's exact bound reaches
+//! the best tour found, which is then OPT.
+//!
+//! [`LowerBounds`]: super::LowerBounds
+
+use super::graph::{Graph, NONE};
+use crate::grid::Dir;
+use microlp::{ComparisonOp, OptimizationDirection, Problem, Solution, Variable};
+
+/// How much work a proof may do, counted in linear programs solved (a round of cuts or a
+/// branch is one solve) rather than seconds, so that the outcome is the same on every machine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProofLimit {
+    /// The most LP solves a block's proof makes before it gives up with the bound it has.
+    pub max_lps: u64,
+    /// Blocks of more cells are not given to the LP at all (their LPs cost tens to hundreds
+    /// of milliseconds each at 500 to 1 000 cells).
+    pub max_cells: usize,
+}
+
+impl ProofLimit {
+    /// No linear programming: the counting bounds, the exact search of small polygons and
+    /// the blocks only.
+    pub const NONE: ProofLimit = ProofLimit {
+        max_lps: 0,
+        max_cells: 0,
+    };
+}
+
+/// What a proof established about OPT.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct Proof {
+    /// A proven lower bound on OPT (even): the least exact bound over the open nodes, or the
+    /// best tour's length when the search finished.
+    pub lower_bound: u64,
+    /// A tour shorter than the one the proof started from, found at an integral node.
+    pub tour: Option<Vec<Dir>>,
+    /// LP solves made.
+    pub lps: u64,
+    /// Branch-and-bound nodes processed.
+    pub nodes: u64,
+}
+
+/// The dual values are rounded to multiples of 1 / DENOMINATOR for the exact check.
+const DENOMINATOR: i128 = 1 << 32;
+/// An LP value this close to an integer is that integer.
+const INTEGRAL: f64 = 1e-6;
+/// A cut is added when the LP falls this much short of it.
+const VIOLATED: f64 = 1e-6;
+/// The escape variable's upper bound: enough to satisfy any row alone (a row's right-hand
+/// side is at most 9 and its left-hand side at least 0), so that no node's LP is infeasible
+/// and every node has a dual solution to check.
+const ESCAPE_MAX: f64 = 16.0;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sense {
+    AtLeast,
+    AtMost,
+}
+
+/// A row Σ_{e in edges} x_e (>= or <=) rhs, kept beside the LP for the exact check.
+struct Row {
+    edges: Vec<u32>,
+    sense: Sense,
+    rhs: i64,
+}
+
+/// The LP model shared by every node: the edges, their variables and the rows ever added.
+struct Model<'g> {
+    g: &'g Graph,
+    /// The two cells of each edge.
+    ends: Vec<(u32, u32)>,
+    /// The edges at each cell.
+    at: Vec<Vec<u32>>,
+    x: Vec<Variable>,
+    escape: Variable,
+    /// The escape variable's cost: above any tour's length, so it is used only where a node
+    /// admits no tour.
+    escape_cost: i128,
+    rows: Vec<Row>,
+}
+
+/// A node of the search: its LP solution and the rows of that LP in the solver's order.
+struct Node {
+    solution: Solution,
+    rows: Vec<u32>,
+}
+
+/// Tries to prove that `upper` (the length of a known tour from cell `s`) is OPT for the
+/// connected graph `g` with at least two cells, within `limit`.
+pub(crate) fn prove(g: &Graph, s: u32, upper: u64, limit: ProofLimit) -> Proof {
+    let mut ends = Vec::new();
+    let mut at = vec![Vec::new(); g.len()];
+    for v in 0..g.len() as u32 {
+        for (_, w) in g.neighbours(v) {
+            if v < w {
+                at[v as usize].push(ends.len() as u32);
+                at[w as usize].push(ends.len() as u32);
+                ends.push((v, w));
+            }
+        }
+    }
+    // The variables' handles, in the order every LP of the proof declares them
+    // (`Model::solve_fresh`): the edges, then the escape.
+    let mut handles = Problem::new(OptimizationDirection::Minimize);
+    let x: Vec<Variable> = ends
+        .iter()
+        .map(|_| handles.add_var(1.0, (0.0, 2.0)))
+        .collect();
+    let escape_cost = 4 * g.len() as i128 + 16;
+    let escape = handles.add_var(escape_cost as f64, (0.0, ESCAPE_MAX));
+    let mut model = Model {
+        g,
+        ends,
+        at,
+        x,
+        escape,
+        escape_cost,
+        rows: Vec::new(),
+    };
+    let mut rows = Vec::new();
+    for v in 0..g.len() {
+        rows.push(model.push_row(Row {
+            edges: model.at[v].clone(),
+            sense: Sense::AtLeast,
+            rhs: 2,
+        }));
+    }
+    // The cuts around every 2 x 2 square of cells: the small cycles a relaxation without
+    // them falls into first, so stating them at once saves many rounds of separation.
+    for set in squares(g) {
+        let edges = model.boundary(&set);
+        if edges.is_empty() {
+            // The square is the whole polygon: δ(V) is empty and no cut applies.
+            continue;
+        }
+        rows.push(model.push_row(Row {
+            edges,
+            sense: Sense::AtLeast,
+            rhs: 2,
+        }));
+    }
+    let mut proof = Proof {
+        lower_bound: 0,
+        tour: None,
+        lps: 1,
+        nodes: 0,
+    };
+    let Some(solution) = model.solve_fresh(&rows) else {
+        return proof;
+    };
+    let mut best = upper;
+    // Depth-first, so that the open nodes stay few; each entry is a node to process and the
+    // exact bound its parent proved (a lower bound for it too).
+    let mut open: Vec<(Node, u64)> = vec![(Node { solution, rows }, 0)];
+    // The least bound of nodes given up on (budget spent, or the solver failed).
+    let mut abandoned = u64::MAX;
+    while let Some((node, inherited)) = open.pop() {
+        if inherited >= best {
+            continue;
+        }
+        if proof.lps >= limit.max_lps {
+            abandoned = abandoned.min(inherited);
+            continue;
+        }
+        proof.nodes += 1;
+        let Some(node) = model.cut(node, &mut proof.lps, limit) else {
+            abandoned = abandoned.min(inherited);
+            continue;
+        };
+        let bound = model.exact_bound(&node).max(inherited);
+        if bound >= best {
+            continue;
+        }
+        match model.branch(&node) {
+            Branch::Tour(length, multiplicity) => {
+                if length < best {
+                    best = length;
+                    proof.tour = Some(model.euler_tour(&multiplicity, s));
+                }
+            }
+            Branch::Split(rows) => {
+                // The second child is processed first: `branch` lists the likelier one last.
+                for row in rows {
+                    let id = model.rows.len() as u32;
+                    model.rows.push(row);
+                    proof.lps += 1;
+                    let mut rows = node.rows.clone();
+                    rows.push(id);
+                    match model.solve_fresh(&rows) {
+                        Some(solution) => open.push((Node { solution, rows }, bound)),
+                        None => abandoned = abandoned.min(bound),
+                    }
+                }
+            }
+            Branch::Stuck => abandoned = abandoned.min(bound),
+        }
+    }
+    proof.lower_bound = best.min(abandoned);
+    proof
+}
+
+/// What to do at a node whose LP has no violated cut.
+enum Branch {
+    /// The LP is integral and a tour: its length and how often it uses each edge.
+    Tour(u64, Vec<u8>),
+    /// Two rows, one per child, that together exclude no tour of this node.
+    Split([Row; 2]),
+    /// Integral but only with the escape variable: nothing to branch on (not expected, as
+    /// the escape variable costs more than any tour).
+    Stuck,
+}
+
+/// The cells of every 2 x 2 square of `g`, each as its four indices.
+fn squares(g: &Graph) -> Vec<[u32; 4]> {
+    let mut found = Vec::new();
+    for v in 0..g.len() as u32 {
+        let [_, east, south, _] = g.adj[v as usize];
+        if east == NONE || south == NONE {
+            continue;
+        }
+        let corner = g.adj[east as usize][2];
+        if corner != NONE {
+            found.push([v, east, south, corner]);
+        }
+    }
+    found
+}
+
+impl Model<'_> {
+    /// Keeps `row` and returns its id.
+    fn push_row(&mut self, row: Row) -> u32 {
+        self.rows.push(row);
+        self.rows.len() as u32 - 1
+    }
+
+    /// The edges with exactly one end in `set`.
+    fn boundary(&self, set: &[u32]) -> Vec<u32> {
+        let mut edges: Vec<u32> = set
+            .iter()
+            .flat_map(|&v| self.at[v as usize].iter().copied())
+            .filter(|&e| {
+                let (a, b) = self.ends[e as usize];
+                set.contains(&a) != set.contains(&b)
+            })
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
+        edges
+    }
+
+    /// Solves the LP of the rows `rows` from scratch.
+    fn solve_fresh(&self, rows: &[u32]) -> Option<Solution> {
+        let mut problem = Problem::new(OptimizationDirection::Minimize);
+        for _ in &self.x {
+            problem.add_var(1.0, (0.0, 2.0));
+        }
+        problem.add_var(self.escape_cost as f64, (0.0, ESCAPE_MAX));
+        for &id in rows {
+            let row = &self.rows[id as usize];
+            let op = match row.sense {
+                Sense::AtLeast => ComparisonOp::Ge,
+                Sense::AtMost => ComparisonOp::Le,
+            };
+            problem.add_constraint(self.expr(row), op, row.rhs as f64);
+        }
+        problem.solve().ok()?.into_solution().ok()
+    }
+
+    fn expr(&self, row: &Row) -> Vec<(Variable, f64)> {
+        let escape = match row.sense {
+            Sense::AtLeast => 1.0,
+            Sense::AtMost => -1.0,
+        };
+        row.edges
+            .iter()
+            .map(|&e| (self.x[e as usize], 1.0))
+            .chain([(self.escape, escape)])
+            .collect()
+    }
+
+    fn values(&self, solution: &Solution) -> Vec<f64> {
+        self.x.iter().map(|&v| solution.var_value(v)).collect()
+    }
+
+    /// Adds violated subtour cuts and re-solves until there are none; `None` when the budget
+    /// runs out or the solver fails. Each round's cuts go in together and the LP is solved
+    /// from scratch: microlp's warm `Solution::add_constraint` re-solve was measured ten times
+    /// slower per cut on these LPs (0.3 s against 0.03 s at 200 cells).
+    fn cut(&mut self, mut node: Node, lps: &mut u64, limit: ProofLimit) -> Option<Node> {
+        loop {
+            let x = self.values(&node.solution);
+            let cuts = self.violated_cuts(&x);
+            if cuts.is_empty() {
+                return Some(node);
+            }
+            if *lps >= limit.max_lps {
+                return None;
+            }
+            *lps += 1;
+            for edges in cuts {
+                let id = self.push_row(Row {
+                    edges,
+                    sense: Sense::AtLeast,
+                    rhs: 2,
+                });
+                node.rows.push(id);
+            }
+            node.solution = self.solve_fresh(&node.rows)?;
+        }
+    }
+
+    /// Subtour cuts the LP solution `x` violates: the components of the edges with x_e above
+    /// each of a few thresholds, whose boundary carries less than 2.
+    fn violated_cuts(&self, x: &[f64]) -> Vec<Vec<u32>> {
+        let n = self.g.len();
+        let mut found: Vec<Vec<u32>> = Vec::new();
+        let mut seen_sets: Vec<Vec<u32>> = Vec::new();
+        for threshold in [VIOLATED, 0.5, 1.0 - VIOLATED, 1.5] {
+            let component = self.components(|e| x[e as usize] > threshold);
+            let count = component
+                .iter()
+                .copied()
+                .max()
+                .map_or(0, |m| m as usize + 1);
+            if count <= 1 {
+                continue;
+            }
+            let mut crossing = vec![0.0f64; count];
+            let mut boundary: Vec<Vec<u32>> = vec![Vec::new(); count];
+            for (e, &(v, w)) in self.ends.iter().enumerate() {
+                let (a, b) = (component[v as usize], component[w as usize]);
+                if a != b {
+                    crossing[a as usize] += x[e];
+                    crossing[b as usize] += x[e];
+                    boundary[a as usize].push(e as u32);
+                    boundary[b as usize].push(e as u32);
+                }
+            }
+            // With two components both sides have the same boundary: one cut does.
+            let take = if count == 2 { 1 } else { count };
+            for c in 0..take {
+                if crossing[c] < 2.0 - VIOLATED && !boundary[c].is_empty() {
+                    let cut = std::mem::take(&mut boundary[c]);
+                    if !seen_sets.contains(&cut) {
+                        seen_sets.push(cut.clone());
+                        found.push(cut);
+                    }
+                }
+            }
+            if found.len() >= n.max(8) {
+                break;
+            }
+        }
+        found
+    }
+
+    /// The component of each cell in the graph of the edges `keep` admits, numbered from 0.
+    fn components(&self, keep: impl Fn(u32) -> bool) -> Vec<u32> {
+        let n = self.g.len();
+        let mut component = vec![NONE; n];
+        let mut next = 0;
+        let mut stack = Vec::new();
+        for root in 0..n {
+            if component[root] != NONE {
+                continue;
+            }
+            component[root] = next;
+            stack.push(root as u32);
+            while let Some(v) = stack.pop() {
+                for &e in &self.at[v as usize] {
+                    if !keep(e) {
+                        continue;
+                    }
+                    let (a, b) = self.ends[e as usize];
+                    let w = if a == v { b } else { a };
+                    if component[w as usize] == NONE {
+                        component[w as usize] = next;
+                        stack.push(w);
+                    }
+                }
+            }
+            next += 1;
+        }
+        component
+    }
+
+    /// The node's lower bound, proved in exact arithmetic from its (rounded) duals by weak
+    /// duality, and rounded up to even; 0 when the solver gave no duals.
+    fn exact_bound(&self, node: &Node) -> u64 {
+        let Some(duals) = node.solution.duals() else {
+            return 0;
+        };
+        // y_i >= 0 on >= rows, <= 0 on <= rows (in a minimisation), in units of 1/DENOMINATOR.
+        let mut total: i128 = 0;
+        let mut reduced = vec![DENOMINATOR; self.x.len()];
+        let mut escape_reduced = self.escape_cost * DENOMINATOR;
+        for (&id, &y) in node.rows.iter().zip(duals) {
+            let row = &self.rows[id as usize];
+            let mut y = (y * DENOMINATOR as f64).round();
+            if !y.is_finite() {
+                return 0;
+            }
+            y = match row.sense {
+                Sense::AtLeast => y.max(0.0),
+                Sense::AtMost => y.min(0.0),
+            };
+            let y = y as i128;
+            total += y * i128::from(row.rhs);
+            for &e in &row.edges {
+                reduced[e as usize] -= y;
+            }
+            escape_reduced -= y.abs();
+        }
+        // Each x_e lies in [0, 2] and the escape in [0, ESCAPE_MAX]: a negative reduced cost
+        // is paid at the upper bound.
+        total += reduced.iter().map(|&d| 2 * d.min(0)).sum::<i128>();
+        total += ESCAPE_MAX as i128 * escape_reduced.min(0);
+        if total <= 0 {
+            return 0;
+        }
+        // Every tour has even length: the bound proves the next even integer at or above it.
+        let whole = (total + DENOMINATOR - 1) / DENOMINATOR;
+        (whole as u64).div_ceil(2) * 2
+    }
+
+    /// How the node continues once no cut is violated.
+    ///
+    /// First on parity: a tour's degree at every cell is even, so a cell whose LP degree lies
+    /// strictly between two even numbers 2k < d < 2k + 2 splits into degree at most 2k or at
+    /// least 2k + 2 (the one nearest 2k + 1 first: it is where the relaxation cheats most). This
+    /// raises the bound where branching on single edges would not: the relaxation has many
+    /// optima, and fixing one edge just moves to another. Then on a fractional edge.
+    fn branch(&self, node: &Node) -> Branch {
+        let x = self.values(&node.solution);
+        let mut odd: Option<(usize, f64, f64)> = None;
+        for v in 0..self.g.len() {
+            let degree: f64 = self.at[v].iter().map(|&e| x[e as usize]).sum();
+            let off_even = (degree - 2.0 * (degree / 2.0).round()).abs();
+            if off_even > INTEGRAL && odd.is_none_or(|(_, _, o)| off_even > o + 1e-9) {
+                odd = Some((v, degree, off_even));
+            }
+        }
+        if let Some((v, degree, _)) = odd {
+            let low = 2 * (degree / 2.0).floor() as i64;
+            let edges = self.at[v].clone();
+            let down = Row {
+                edges: edges.clone(),
+                sense: Sense::AtMost,
+                rhs: low,
+            };
+            let up = Row {
+                edges,
+                sense: Sense::AtLeast,
+                rhs: low + 2,
+            };
+            return Branch::Split(if degree - (low as f64) < 1.0 {
+                [up, down]
+            } else {
+                [down, up]
+            });
+        }
+        // The most fractional edge first; ties to the lowest index, for determinism.
+        let mut pick: Option<(usize, f64)> = None;
+        for (e, &v) in x.iter().enumerate() {
+            let frac = (v - v.round()).abs();
+            if frac > INTEGRAL && pick.is_none_or(|(_, f)| frac > f + 1e-9) {
+                pick = Some((e, frac));
+            }
+        }
+        if let Some((e, _)) = pick {
+            let v = x[e];
+            let (down, up) = (v.floor() as i64, v.ceil() as i64);
+            let down = Row {
+                edges: vec![e as u32],
+                sense: Sense::AtMost,
+                rhs: down,
+            };
+            let up = Row {
+                edges: vec![e as u32],
+                sense: Sense::AtLeast,
+                rhs: up,
+            };
+            // The nearer side is likelier to hold a good tour: explore it first (last pushed).
+            return Branch::Split(if v - v.floor() < 0.5 {
+                [up, down]
+            } else {
+                [down, up]
+            });
+        }
+        if node.solution.var_value(self.escape) > INTEGRAL {
+            return Branch::Stuck;
+        }
+        // Integral with even degrees, and connected since no cut is violated (an integral
+        // cut below 2 is a disconnection, which the separation finds at its first threshold).
+        let multiplicity: Vec<u8> = x.iter().map(|&v| v.round() as u8).collect();
+        let length = multiplicity.iter().map(|&m| u64::from(m)).sum();
+        Branch::Tour(length, multiplicity)
+    }
+
+    /// An Euler circuit from `s` of the multigraph with `multiplicity[e]` copies of each edge
+    /// (connected, every degree even), as moves (Hierholzer's algorithm, iterative).
+    fn euler_tour(&self, multiplicity: &[u8], s: u32) -> Vec<Dir> {
+        let mut left: Vec<u8> = multiplicity.to_vec();
+        let mut next = vec![0usize; self.g.len()];
+        let mut stack = vec![s];
+        let mut circuit = Vec::new();
+        while let Some(&v) = stack.last() {
+            let edges = &self.at[v as usize];
+            let i = &mut next[v as usize];
+            while *i < edges.len() && left[edges[*i] as usize] == 0 {
+                *i += 1;
+            }
+            if let Some(&e) = edges.get(*i) {
+                left[e as usize] -= 1;
+                let (a, b) = self.ends[e as usize];
+                stack.push(if a == v { b } else { a });
+            } else {
+                circuit.push(v);
+                stack.pop();
+            }
+        }
+        circuit.reverse();
+        circuit
+            .windows(2)
+            .map(|w| {
+                Dir::between(self.g.cells[w[0] as usize], self.g.cells[w[1] as usize])
+                    .expect("an edge joins neighbours")
+            })
+            .collect()
+    }
+}
