@@ -106,7 +106,7 @@ pub(crate) fn certify_by_blocks(
             }
         } else {
             let piece = Polygon::new(block.iter().map(|&v| g.cells[v as usize]));
-            match certify_whole(&piece, at, Some(limit)) {
+            match certify_whole(&piece, at, limit) {
                 Ok(c) => c,
                 Err(e) => return Some(Err(e)),
             }

@@ -55,8 +55,6 @@ pub(crate) struct Proof {
     pub tour: Option<Vec<Dir>>,
     /// LP solves made.
     pub lps: u64,
-    /// Branch-and-bound nodes processed.
-    pub nodes: u64,
 }
 
 /// The dual values are rounded to multiples of 1 / DENOMINATOR for the exact check.
@@ -162,7 +160,6 @@ pub(crate) fn prove(g: &Graph, s: u32, upper: u64, limit: ProofLimit) -> Proof {
         lower_bound: 0,
         tour: None,
         lps: 1,
-        nodes: 0,
     };
     let Some(solution) = model.solve_fresh(&rows) else {
         return proof;
@@ -181,7 +178,6 @@ pub(crate) fn prove(g: &Graph, s: u32, upper: u64, limit: ProofLimit) -> Proof {
             abandoned = abandoned.min(inherited);
             continue;
         }
-        proof.nodes += 1;
         let Some(node) = model.cut(node, &mut proof.lps, limit) else {
             abandoned = abandoned.min(inherited);
             continue;
@@ -333,7 +329,6 @@ impl Model<'_> {
     fn violated_cuts(&self, x: &[f64]) -> Vec<Vec<u32>> {
         let n = self.g.len();
         let mut found: Vec<Vec<u32>> = Vec::new();
-        let mut seen_sets: Vec<Vec<u32>> = Vec::new();
         for threshold in [VIOLATED, 0.5, 1.0 - VIOLATED, 1.5] {
             let component = self.components(|e| x[e as usize] > threshold);
             let count = component
@@ -360,8 +355,7 @@ impl Model<'_> {
             for c in 0..take {
                 if crossing[c] < 2.0 - VIOLATED && !boundary[c].is_empty() {
                     let cut = std::mem::take(&mut boundary[c]);
-                    if !seen_sets.contains(&cut) {
-                        seen_sets.push(cut.clone());
+                    if !found.contains(&cut) {
                         found.push(cut);
                     }
                 }

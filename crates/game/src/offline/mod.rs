@@ -113,13 +113,13 @@ pub fn certify_opt_with(
     start: Cell,
     limit: ProofLimit,
 ) -> Result<Certificate, OptError> {
-    let whole = certify_whole(p, start, None)?;
+    let whole = certify_whole(p, start, ProofLimit::NONE)?;
     if whole.exact {
         return Ok(whole);
     }
     let Some(split) = blocks::certify_by_blocks(p, start, limit) else {
         // One block: the linear relaxation of the whole.
-        return certify_whole(p, start, Some(limit));
+        return certify_whole(p, start, limit);
     };
     let split = split?;
     let lower_bound = whole.lower_bound.max(split.lower_bound);
@@ -139,12 +139,8 @@ pub fn certify_opt_with(
 }
 
 /// [`certify_opt`] of `p` as one piece: the heuristic tour, the counting bounds, the exact
-/// search on small polygons, and with `lp` the linear relaxation when a gap is left.
-fn certify_whole(
-    p: &Polygon,
-    start: Cell,
-    lp: Option<ProofLimit>,
-) -> Result<Certificate, OptError> {
+/// search on small polygons, and the linear relaxation within `limit` when a gap is left.
+fn certify_whole(p: &Polygon, start: Cell, limit: ProofLimit) -> Result<Certificate, OptError> {
     if !p.contains(start) {
         return Err(OptError::StartOutside(start));
     }
@@ -161,11 +157,7 @@ fn certify_whole(
             witness = opt;
         }
     }
-    if let Some(limit) = lp
-        && (witness.len() as u64) > lower_bound
-        && p.len() <= limit.max_cells
-        && limit.max_lps > 0
-    {
+    if (witness.len() as u64) > lower_bound && p.len() <= limit.max_cells && limit.max_lps > 0 {
         let g = Graph::new(p);
         let proof = lp::prove(&g, g.index[&start], witness.len() as u64, limit);
         lower_bound = lower_bound.max(proof.lower_bound);

@@ -622,7 +622,7 @@ fn chained_blocks_get_an_exact_opt() {
     let (p, starts) = Polygon::from_rows(&rows, Cell::ORIGIN);
     let start = starts[0];
     assert_eq!(p.len(), 27);
-    let whole = certify_whole(&p, start, None).unwrap();
+    let whole = certify_whole(&p, start, ProofLimit::NONE).unwrap();
     assert!(
         !whole.exact,
         "the single search now settles it: pick a harder polygon"
