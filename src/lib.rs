@@ -87,8 +87,16 @@ pub async fn run_with_ready(
     let live = Arc::new(
         live::LiveGames::new(store.clone())
             .with_games_per_client(config.limits.live_games_per_client)
-            .with_faults(config.store_faults.clone()),
+            .with_faults(config.store_faults.clone())
+            .with_opt_proofs(
+                config.limits.opt_proofs_at_once,
+                config.limits.opt_proof_wait,
+            ),
     );
+    {
+        let live = live.clone();
+        tokio::spawn(async move { live.resume_proofs().await });
+    }
     let shutdown_token = CancellationToken::new();
     let tournaments = tournament::Tournaments::new(
         live.clone(),

@@ -45,6 +45,13 @@ pub struct EndedLabels {
     pub status: &'static str,
 }
 
+/// How a background proof of OPT ended.
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+pub struct OutcomeLabels {
+    /// `exact`, `gap` (the budget ran out), `failed`, or `refused`.
+    pub outcome: &'static str,
+}
+
 /// A problem's stable code.
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct ProblemLabels {
@@ -107,6 +114,11 @@ pub struct Metrics {
     /// Cached games found behind the store (another instance had moved them on) and brought up
     /// to it: the requests they missed applied, or the game reloaded.
     pub stale_reloads: Counter,
+    /// Proofs of OPT finished in the background, by outcome (`exact`, `gap`, `failed`), and
+    /// those refused because as many were waiting as may.
+    pub opt_proofs: Family<OutcomeLabels, Counter>,
+    /// Stored results a background proof made better (OPT proven, or the gap narrowed).
+    pub results_upgraded: Counter,
 }
 
 impl Metrics {
@@ -188,8 +200,22 @@ impl Metrics {
             "Cached games found behind the shared store (another instance moved them on) and brought up to it",
             stale_reloads.clone(),
         );
+        let opt_proofs = Family::<OutcomeLabels, Counter>::default();
+        registry.register(
+            "opt_proofs",
+            "Proofs of OPT run after a game's end, by outcome (exact, gap, failed; refused: the queue was full)",
+            opt_proofs.clone(),
+        );
+        let results_upgraded = Counter::default();
+        registry.register(
+            "results_upgraded",
+            "Stored results a later proof of OPT made exact or narrowed",
+            results_upgraded.clone(),
+        );
         Metrics {
             stale_reloads,
+            opt_proofs,
+            results_upgraded,
             registry,
             http_requests,
             http_duration,

@@ -528,6 +528,12 @@ async fn get_game(
 }
 
 /// The certified result of an ended game.
+///
+/// A grid result whose OPT was not proven when the game ended (`opt.exact: false`; the
+/// ending reply waits for the proof up to the server's `--opt-proof-wait`, 2 s by default)
+/// changes once more if the proof, which goes on in the background, succeeds: from then on
+/// this route, the replay and the leaderboards show the exact OPT and its ratio. Nothing
+/// else in a result ever changes.
 #[utoipa::path(get, path = "/v1/games/{id}/result", tag = "games",
     params(("id" = String, Path, description = "The game id")),
     responses(

@@ -46,6 +46,13 @@ pub struct Limits {
     /// Hunts (`POST /v1/hunts`) running at once over every instance sharing the store: each
     /// takes a core while it searches (0: the server runs none).
     pub hunts_at_once: usize,
+    /// How long the reply that ends a grid game waits for OPT's proof when the quick
+    /// certificate leaves a gap; after it the result says `exact: false` and the proof goes
+    /// on (`Duration::ZERO`: the reply never waits).
+    pub opt_proof_wait: Duration,
+    /// Proofs of OPT this instance runs at once after games end, each on a core (0: none,
+    /// results keep their quick certificates).
+    pub opt_proofs_at_once: usize,
 }
 
 impl Default for Limits {
@@ -64,6 +71,8 @@ impl Default for Limits {
             tournament_games_at_once: 32,
             game_idle_timeout: Some(Duration::from_secs(900)),
             hunts_at_once: 1,
+            opt_proof_wait: Duration::from_secs(2),
+            opt_proofs_at_once: 1,
         }
     }
 }
@@ -105,6 +114,23 @@ pub struct LimitArgs {
     /// Hunts running at once over every instance sharing the store (0: none are started).
     #[arg(long, env = "LOWERBOUND_HUNTS_AT_ONCE", default_value_t = Limits::default().hunts_at_once)]
     pub hunts_at_once: usize,
+    /// Seconds the reply that ends a grid game waits for OPT's proof before it answers with
+    /// `exact: false` and lets the proof go on (0: it never waits).
+    #[arg(long, env = "LOWERBOUND_OPT_PROOF_WAIT", default_value_t = Limits::default().opt_proof_wait.as_secs_f64(), value_parser = wait_seconds)]
+    pub opt_proof_wait: f64,
+    /// Proofs of OPT this instance runs at once after games end (0: none).
+    #[arg(long, env = "LOWERBOUND_OPT_PROOFS_AT_ONCE", default_value_t = Limits::default().opt_proofs_at_once)]
+    pub opt_proofs_at_once: usize,
+}
+
+/// A number of seconds in [0, 60]: how long a reply may be held.
+fn wait_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if (0.0..=60.0).contains(&s) => Ok(s),
+        _ => Err(format!(
+            "{text:?} is not a number of seconds in [0, 60] (0: never wait)"
+        )),
+    }
 }
 
 /// A number of seconds in [0, 30 days]: 0 switches the timeout off.
@@ -141,6 +167,8 @@ impl LimitArgs {
             game_idle_timeout: (self.game_idle_timeout > 0.0)
                 .then(|| Duration::from_secs_f64(self.game_idle_timeout)),
             hunts_at_once: self.hunts_at_once,
+            opt_proof_wait: Duration::from_secs_f64(self.opt_proof_wait),
+            opt_proofs_at_once: self.opt_proofs_at_once,
         }
     }
 }

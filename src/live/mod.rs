@@ -21,7 +21,8 @@
 //!
 //! By job: `cache` finds, loads, catches up and evicts games; `moves` is the move path
 //! ([`LiveGames::apply_batch`]); `requests` holds the rules of one request and the replies'
-//! bodies; `tokens` the move tokens; `in_advance` the fixed maps' certificates; `slots` the
+//! bodies; `tokens` the move tokens; `in_advance` the fixed maps' certificates; `proofs` the proofs of
+//! OPT that go on after a result is given; `slots` the
 //! running games per client address.
 
 use crate::game::adversary::SetupError;
@@ -37,6 +38,7 @@ use std::sync::{Arc, Mutex};
 mod cache;
 mod in_advance;
 mod moves;
+mod proofs;
 mod requests;
 mod slots;
 mod tokens;
@@ -65,6 +67,20 @@ pub enum MoveReply {
         /// The problem's extension members.
         fields: Box<IllegalMoveFields>,
     },
+}
+
+impl MoveReply {
+    /// Puts `result` in place of the result this reply carries, if it carries one: a better
+    /// certificate of OPT proven before the reply went out.
+    fn replace_result(&mut self, result: &Arc<Value>) {
+        match self {
+            MoveReply::Moved(body) if body.result.is_some() => body.result = Some(result.clone()),
+            MoveReply::Illegal { fields, .. } if fields.result.is_some() => {
+                fields.result = Some((**result).clone());
+            }
+            MoveReply::Moved(_) | MoveReply::Illegal { .. } | MoveReply::Stopped(_) => {}
+        }
+    }
 }
 
 /// Why a move request was refused.
@@ -169,6 +185,8 @@ pub struct LiveGames {
     certified_maps: Mutex<HashMap<String, InAdvance>>,
     /// The server's metrics.
     metrics: Arc<Metrics>,
+    /// Proofs of OPT going on after the results they improve were given.
+    proofs: Arc<proofs::Proofs>,
     /// This server's name in the store's `health` table.
     instance: String,
     /// The last readiness probe (when it started, its answer), held while one is made.
@@ -200,7 +218,15 @@ impl LiveGames {
     /// An empty registry over `store`.
     pub fn new(store: Store) -> LiveGames {
         let metrics = Arc::new(Metrics::new(store.metrics()));
+        let defaults = crate::Limits::default();
+        let proofs = Arc::new(proofs::Proofs::new(
+            store.clone(),
+            metrics.clone(),
+            defaults.opt_proofs_at_once,
+            defaults.opt_proof_wait,
+        ));
         LiveGames {
+            proofs,
             store,
             games: Mutex::new(HashMap::new()),
             client_games: ClientCounts::default(),
@@ -243,6 +269,18 @@ impl LiveGames {
     /// The registry allowing each client address at most `limit` running games (0: any).
     pub fn with_games_per_client(mut self, limit: usize) -> LiveGames {
         self.games_per_client = limit;
+        self
+    }
+
+    /// The registry running at most `at_once` proofs of OPT at once after games end (0:
+    /// none), the reply that ends a game waiting up to `wait` for its proof.
+    pub fn with_opt_proofs(mut self, at_once: usize, wait: std::time::Duration) -> LiveGames {
+        self.proofs = Arc::new(proofs::Proofs::new(
+            self.store.clone(),
+            self.metrics.clone(),
+            at_once,
+            wait,
+        ));
         self
     }
 

@@ -3,10 +3,12 @@
 //! by one store write before any reply, as a task of its own; judged again on the game as
 //! stored when another instance had moved it on.
 
+use super::proofs::{self, Ticket};
 use super::requests::{Request, SharedStoreError, apply_one, fail_each};
-use super::{LiveGames, MoveError, MoveReply, STALE_RETRIES};
+use super::{LiveGame, LiveGames, MoveError, MoveReply, STALE_RETRIES};
 use crate::game::engine::GameStatus;
 use crate::store::StoreError;
+use crate::store::{Ending, MoveRecord};
 use serde_json::Value;
 use std::sync::Arc;
 
@@ -183,6 +185,14 @@ impl LiveGames {
             return Attempt::Answered(replies.into_iter().map(|(r, _)| r).collect());
         }
         let ended = live.game.status() != GameStatus::Running;
+        // The game ended with this batch: its OPT is proven first if that can be done within
+        // the configured wait, else after the reply.
+        let proof_pending = if ended {
+            self.prove_ending(&mut live, &mut records, &mut replies)
+                .await
+        } else {
+            None
+        };
         let applied: u64 = records.iter().map(|(r, _)| r.applied).sum();
         let appended = match self.check_faults() {
             Ok(()) => self.store.append_moves(id, &records).await,
@@ -191,6 +201,10 @@ impl LiveGames {
         match appended {
             Ok(()) => {
                 self.metrics.moves_applied.inc_by(applied);
+                if let Some((key, stored)) = proof_pending {
+                    self.proofs
+                        .upgrade_when_proven(&key, id.to_string(), stored);
+                }
                 if ended {
                     self.metrics
                         .game_ended(&live.spec.adversary, live.game.status().as_str());
@@ -226,6 +240,43 @@ impl LiveGames {
                         .collect(),
                 )
             }
+        }
+    }
+}
+
+impl LiveGames {
+    /// For a batch that ended its game with a grid result whose OPT is not proven: waits up
+    /// to the configured time for the proof, and if it comes puts the better result in the
+    /// ending's record, the game and the replies. Otherwise the proof's key and the result as
+    /// it will be stored, for the stored result to be replaced when the proof is done.
+    async fn prove_ending(
+        &self,
+        live: &mut LiveGame,
+        records: &mut [(MoveRecord, Option<Ending>)],
+        replies: &mut [(Result<MoveReply, MoveError>, usize)],
+    ) -> Option<(String, Value)> {
+        let ending = records.iter_mut().find_map(|(_, e)| e.as_mut())?;
+        if !proofs::awaits_proof(&ending.result) {
+            return None;
+        }
+        let polygon = live.game.certified_polygon()?;
+        match self.proofs.within_wait(polygon).await {
+            Ticket::Proven(certificate) => {
+                let better = Arc::new(proofs::upgraded(&ending.result, &certificate)?);
+                ending.result = (*better).clone();
+                live.result = Some(better.clone());
+                for (reply, _) in replies.iter_mut() {
+                    if let Ok(reply) = reply {
+                        reply.replace_result(&better);
+                    }
+                }
+                if let Some((_, _, reply)) = live.last.as_mut() {
+                    reply.replace_result(&better);
+                }
+                None
+            }
+            Ticket::Pending(key) => Some((key, ending.result.clone())),
+            Ticket::Refused => None,
         }
     }
 }

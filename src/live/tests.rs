@@ -316,3 +316,165 @@ fn a_game_caught_up_from_a_prefix_is_the_game_replayed_whole() {
     let gap = requests::replay_requests(&mut at_two, &moves[3..], None).unwrap_err();
     assert!(gap.contains("request 2 has seq 3"), "{gap}");
 }
+
+/// The first `grid/random@1` polygon of 100 cells (seeds from 0) whose quick certificate
+/// leaves a gap that the proof of OPT closes, with that proof's certificate.
+fn a_polygon_only_the_proof_makes_exact() -> (Value, crate::game::offline::Certificate) {
+    use crate::game::adversary::random::random_polygon;
+    use crate::game::grid::Cell;
+    use crate::game::offline;
+    for seed in 0..32 {
+        let p = random_polygon(100, 0, seed).unwrap();
+        if offline::certify_opt(&p, Cell::ORIGIN).unwrap().exact {
+            continue;
+        }
+        let proof = offline::certify_opt_with(&p, Cell::ORIGIN, offline::PROOF).unwrap();
+        if proof.exact {
+            return (json!({"cells": 100, "holes": 0, "seed": seed}), proof);
+        }
+    }
+    panic!("no polygon among the first 32 seeds has a gap the proof closes");
+}
+
+/// Plays DFS on game `created` (on `grid/random@1` with `params`) to the end in one request;
+/// the reply's body.
+async fn play_dfs_to_the_end(
+    live: &Arc<LiveGames>,
+    created: &Created,
+    params: &Value,
+) -> MoveReplyBody {
+    let spec = GameSpec {
+        adversary: "grid/random@1".into(),
+        params: params.clone(),
+        seed: 1,
+        max_steps: None,
+    };
+    let (mut offline_game, filled) = Game::create(&spec).unwrap();
+    let mut dfs = crate::game::driver::strategy_for("dfs", "grid/random@1", Some(1)).unwrap();
+    dfs.start(&json!({"params": filled})).unwrap();
+    let mut walk = String::new();
+    let mut observation = offline_game.take_observation();
+    while offline_game.status() == GameStatus::Running {
+        let moves = dfs.moves(&observation).unwrap();
+        walk.push_str(moves.as_str().unwrap());
+        offline_game.apply(&offline_game.parse_moves(&moves).unwrap());
+        observation = offline_game.take_observation();
+    }
+    let reply = live
+        .apply_moves(&created.id, Some(&created.token), 0, json!(walk))
+        .await
+        .unwrap();
+    let MoveReply::Moved(body) = reply else {
+        panic!("the walk was refused: {reply:?}")
+    };
+    assert_eq!(body.status, GameStatus::Finished);
+    body
+}
+
+/// Checks that `result` is scored against `proof`: OPT exact, the ratio steps / OPT.
+fn assert_scored_against(result: &Value, proof: &crate::game::offline::Certificate) {
+    assert_eq!(result["opt"]["exact"], json!(true), "{}", result["opt"]);
+    assert_eq!(result["opt"]["length"].as_u64(), Some(proof.length));
+    assert_eq!(result["opt"]["lower_bound"].as_u64(), Some(proof.length));
+    let steps = result["steps"].as_u64().unwrap();
+    let ratio = crate::game::ratio::Ratio::of_counts(steps, proof.length);
+    assert_eq!(result["ratio"], serde_json::to_value(ratio).unwrap());
+}
+
+/// Polls the stored result of game `id` until its OPT is exact (at most a minute).
+async fn stored_result_once_exact(live: &LiveGames, id: &str) -> Value {
+    for _ in 0..600 {
+        let stored = live.result(id).await.unwrap().unwrap().unwrap();
+        if stored["opt"]["exact"] == json!(true) {
+            return (*stored).clone();
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+    panic!("the stored result of {id} did not become exact within a minute");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_proof_done_within_the_wait_makes_the_ending_reply_exact() {
+    let (params, proof) = a_polygon_only_the_proof_makes_exact();
+    let (_dir, store) = temporary_store().await;
+    let live =
+        Arc::new(LiveGames::new(store).with_opt_proofs(1, std::time::Duration::from_secs(60)));
+    let created = live
+        .create("grid/random@1".into(), params.clone(), Some(1), None, None)
+        .await
+        .unwrap();
+    let body = play_dfs_to_the_end(&live, &created, &params).await;
+    let result = body.result.expect("the ending reply has the result");
+    assert_scored_against(&result, &proof);
+    let stored = live.result(&created.id).await.unwrap().unwrap().unwrap();
+    assert_eq!(stored, result, "the stored result is the one replied");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_proof_after_the_reply_makes_the_stored_result_and_the_replay_exact() {
+    let (params, proof) = a_polygon_only_the_proof_makes_exact();
+    let (_dir, store) = temporary_store().await;
+    let live = Arc::new(LiveGames::new(store).with_opt_proofs(1, std::time::Duration::ZERO));
+    // Held until the game has ended, so that the proof cannot be done before its end.
+    live.proofs.hold(true);
+    let created = live
+        .create("grid/random@1".into(), params.clone(), Some(1), None, None)
+        .await
+        .unwrap();
+    let body = play_dfs_to_the_end(&live, &created, &params).await;
+    let replied = body.result.expect("the ending reply has the result");
+    assert_eq!(
+        replied["opt"]["exact"],
+        json!(false),
+        "the reply did not wait"
+    );
+    assert_eq!(
+        live.result(&created.id)
+            .await
+            .unwrap()
+            .unwrap()
+            .unwrap()
+            .as_ref(),
+        &*replied,
+        "stored as replied"
+    );
+    live.proofs.hold(false);
+    let stored = stored_result_once_exact(&live, &created.id).await;
+    assert_scored_against(&stored, &proof);
+    assert_eq!(replied["steps"], stored["steps"]);
+    assert_eq!(replied["decisions"], stored["decisions"]);
+    assert_eq!(replied["polygon"], stored["polygon"]);
+    // A replay of the game (as after a restart) gives the proven result.
+    let replayed = live.load(&created.id).await.unwrap().unwrap();
+    assert_eq!(
+        replayed.lock().await.result.as_deref(),
+        Some(&stored),
+        "the replayed game carries the stored result"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_server_started_later_proves_the_results_left_with_a_gap() {
+    let (params, proof) = a_polygon_only_the_proof_makes_exact();
+    let (_dir, store) = temporary_store().await;
+    // A server that runs no proofs leaves the result with its gap.
+    let without =
+        Arc::new(LiveGames::new(store.clone()).with_opt_proofs(0, std::time::Duration::ZERO));
+    let created = without
+        .create("grid/random@1".into(), params.clone(), Some(1), None, None)
+        .await
+        .unwrap();
+    let body = play_dfs_to_the_end(&without, &created, &params).await;
+    assert_eq!(body.result.unwrap()["opt"]["exact"], json!(false));
+    assert_eq!(
+        store.unproven_results(10).await.unwrap().len(),
+        1,
+        "the store lists the result as unproven"
+    );
+    let live =
+        Arc::new(LiveGames::new(store.clone()).with_opt_proofs(1, std::time::Duration::ZERO));
+    live.resume_proofs().await;
+    let stored = stored_result_once_exact(&live, &created.id).await;
+    assert_scored_against(&stored, &proof);
+    assert!(store.unproven_results(10).await.unwrap().is_empty());
+}

@@ -344,6 +344,54 @@ impl Store {
         }
     }
 
+    /// Replaces the stored result of ended game `id` by `new` if it is still `old` (the text
+    /// the store holds, compared whole): a later proof of OPT making the result exact. Several
+    /// instances may prove the same game's OPT; the first write wins and the others find
+    /// `old` gone. `Ok(false)`: the result was not `old` (or there is no such game).
+    pub async fn update_result(
+        &self,
+        id: &str,
+        old: &Value,
+        new: &Value,
+    ) -> Result<bool, StoreError> {
+        with_pool!(self, pool => {
+            let done = sqlx::query(
+                "UPDATE games SET result = $1 WHERE id = $2 AND status <> 'running' AND result = $3",
+            )
+            .bind(new.to_string())
+            .bind(id)
+            .bind(old.to_string())
+            .execute(pool)
+            .await?;
+            Ok(done.rows_affected() == 1)
+        })
+    }
+
+    /// Up to `limit` finished games whose stored result has a grid OPT not proven exact,
+    /// newest first, with those results: the ones a proof of OPT may still make exact.
+    pub async fn unproven_results(&self, limit: i64) -> Result<Vec<(String, Value)>, StoreError> {
+        with_pool!(self, pool => {
+            // The result is the compact text serde_json wrote, so the member reads exactly so.
+            let rows = sqlx::query(
+                "SELECT id, result FROM games
+                  WHERE status = 'finished' AND result LIKE '%\"exact\":false%'
+                  ORDER BY created_at DESC, id LIMIT $1",
+            )
+            .bind(limit)
+            .fetch_all(pool)
+            .await?;
+            rows.iter()
+                .map(|r| {
+                    let id = sqlx::Row::try_get::<String, _>(r, 0)?;
+                    let text = sqlx::Row::try_get::<String, _>(r, 1)?;
+                    let result = serde_json::from_str(&text)
+                        .map_err(|e| StoreError::Corrupt(format!("game {id}: result: {e}")))?;
+                    Ok((id, result))
+                })
+                .collect()
+        })
+    }
+
     /// Writes this instance's `health` row and waits until it is committed (and synced, on
     /// SQLite, like a move): the readiness probe's proof that the store takes writes.
     pub async fn probe(&self, instance: &str) -> Result<(), StoreError> {

@@ -53,7 +53,73 @@ for_every_backend!(
     cancelling_keeps_results_and_hands_out_nothing,
     a_new_game_token_replaces_the_old_one,
     idle_games_are_the_running_ones_with_no_request_since,
+    a_result_is_replaced_only_while_it_is_the_one_stored,
 );
+
+/// A finished grid game's result whose OPT certificate says `exact`.
+fn with_opt(steps: u64, length: u64, exact: bool) -> Ending {
+    Ending {
+        status: GameStatus::Finished,
+        result: json!({"status": "finished", "steps": steps,
+                       "opt": {"length": length, "lower_bound": length - u64::from(!exact) * 2,
+                               "exact": exact, "witness": ""}}),
+    }
+}
+
+async fn a_result_is_replaced_only_while_it_is_the_one_stored(url: String) {
+    let store = open(&url).await;
+    for id in ["gap", "exact", "running"] {
+        store.create_game(&game(id)).await.unwrap();
+    }
+    let gap = with_opt(30, 24, false);
+    store
+        .append_move("gap", &mv(0, "E"), Some(&gap))
+        .await
+        .unwrap();
+    store
+        .append_move("exact", &mv(0, "E"), Some(&with_opt(30, 24, true)))
+        .await
+        .unwrap();
+    // Only the finished game whose OPT is open is listed.
+    let unproven = store.unproven_results(10).await.unwrap();
+    assert_eq!(unproven, [("gap".to_string(), gap.result.clone())]);
+    let proven = with_opt(30, 22, true).result;
+    // Not the stored text: nothing changes.
+    assert!(
+        !store
+            .update_result("gap", &proven, &gap.result)
+            .await
+            .unwrap()
+    );
+    // A running game has no result to replace.
+    assert!(
+        !store
+            .update_result("running", &json!(null), &proven)
+            .await
+            .unwrap()
+    );
+    assert!(
+        store
+            .update_result("gap", &gap.result, &proven)
+            .await
+            .unwrap()
+    );
+    assert_eq!(load(&store, "gap").await.0.result, Some(proven.clone()));
+    // A second proof of the same game (another instance's) finds it replaced already.
+    assert!(
+        !store
+            .update_result("gap", &gap.result, &proven)
+            .await
+            .unwrap()
+    );
+    assert_eq!(store.unproven_results(10).await.unwrap(), []);
+    assert!(
+        !store
+            .update_result("nosuchgame", &gap.result, &proven)
+            .await
+            .unwrap()
+    );
+}
 
 async fn idle_games_are_the_running_ones_with_no_request_since(url: String) {
     let store = open(&url).await;

@@ -1113,3 +1113,71 @@ async fn many_tournaments_share_the_instances_places_and_are_listed_in_one_go() 
     }
     app.stop().await;
 }
+
+#[tokio::test]
+async fn the_leaderboard_takes_the_exact_ratio_when_opt_is_proven_after_the_game() {
+    use lowerbound::game::adversary::random::random_polygon;
+    use lowerbound::game::grid::Cell;
+    use lowerbound::game::offline;
+    // A 100-cell polygon with 5 holes whose quick certificate leaves a gap that the proof
+    // closes: the game's reply cannot be exact, the leaderboard must become so.
+    let (seed, proof) = (0..32)
+        .find_map(|seed| {
+            let p = random_polygon(100, 5, seed).unwrap();
+            if offline::certify_opt(&p, Cell::ORIGIN).unwrap().exact {
+                return None;
+            }
+            let proof = offline::certify_opt_with(&p, Cell::ORIGIN, offline::PROOF).unwrap();
+            proof.exact.then_some((seed, proof))
+        })
+        .expect("a polygon among the first 32 seeds whose gap only the proof closes");
+    let app = TestApp::start_with_limits(lowerbound::Limits {
+        opt_proof_wait: Duration::ZERO,
+        ..lowerbound::Limits::default()
+    })
+    .await;
+    let t = create(
+        &app,
+        json!({"name": "proof", "entrants": [entrant("dfs", "dfs")],
+               "cells": [{"adversary": "grid/random@1",
+                          "params": {"cells": 100, "holes": 5, "seed": seed}}]}),
+    )
+    .await;
+    let id = t["id"].as_str().unwrap();
+    wait_finished(&app, id).await;
+    let start = Instant::now();
+    let row = loop {
+        let b = board(&app, id).await;
+        let row = b["rows"][0].clone();
+        if row["worst_exact"] == json!(true) {
+            break row;
+        }
+        assert_eq!(row["worst_exact"], json!(false), "{b}");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the leaderboard's ratio is not exact a minute after the game: {b}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    let game = row["worst_game"].as_str().unwrap();
+    let (st, _, result) = app.get(&format!("/v1/games/{game}/result")).await;
+    assert_eq!(st, 200, "{result}");
+    assert_eq!(result["opt"]["exact"], json!(true), "{result}");
+    assert_eq!(result["opt"]["length"].as_u64(), Some(proof.length));
+    assert_eq!(
+        result["ratio"], row["worst"],
+        "the board shows the result's ratio"
+    );
+    // DFS walks every edge of its tree twice: 2C - 2 steps.
+    assert_eq!(result["steps"], json!(198));
+    let csv = app
+        .get(&format!("/v1/tournaments/{id}/leaderboard?format=csv"))
+        .await
+        .2;
+    let line = csv.as_str().unwrap().lines().nth(1).unwrap().to_string();
+    assert!(
+        line.contains(",true,"),
+        "the CSV says the worst is exact: {line}"
+    );
+    app.stop().await;
+}

@@ -389,6 +389,16 @@ impl Game {
         }
     }
 
+    /// The polygon whose OPT an ended grid game's result certifies (every free cell the
+    /// robot revealed, from the start at the origin): what a later, stronger proof of OPT
+    /// works on ([`grid::GridResult::with_opt`]). `None` for a running game and off the grid.
+    pub fn certified_polygon(&self) -> Option<grid::Polygon> {
+        match self {
+            Game::Grid(g) if g.status() != grid::GridStatus::Running => Some(g.polygon()),
+            Game::Grid(_) | Game::Line(_) | Game::Rays(_) => None,
+        }
+    }
+
     /// The family-specific fields of the snapshot (`GET /v1/games/{id}`).
     pub fn snapshot(&self) -> Value {
         to_json(&self.typed_snapshot())

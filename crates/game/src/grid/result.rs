@@ -37,7 +37,10 @@ pub struct OptCertificate {
     pub length: u64,
     /// A proven lower bound on OPT.
     pub lower_bound: u64,
-    /// Whether the two meet, so that `length` is OPT and the ratio is exact.
+    /// Whether the two meet, so that `length` is OPT and the ratio is exact. A server
+    /// answers `false` when OPT was not proven by the time the game ended; the proof may go
+    /// on, and the stored result is then replaced by the exact one (shorter `witness`, higher
+    /// `lower_bound`, the ratio recomputed).
     pub exact: bool,
     /// A closed walk from the start over every cell, checked by the server.
     #[schema(pattern = "^[NESW]*$")]
@@ -57,6 +60,30 @@ pub struct PolygonSummary {
     pub origin: Cell,
     /// From the top row down: `#` blocked, `.` free, `S` the start.
     pub rows: Vec<String>,
+}
+
+impl GridResult {
+    /// This result with OPT's certificate replaced by `cert`, a better one for the same
+    /// polygon and start (a proof that came later): the ratio is recomputed from it. `cert`
+    /// must be at least as good (its tour no longer, its bound no lower), so that a result
+    /// only ever gains precision.
+    pub fn with_opt(mut self, cert: &offline::Certificate) -> GridResult {
+        debug_assert!(
+            cert.length <= self.opt.length && cert.lower_bound >= self.opt.lower_bound,
+            "a certificate worse than the one it replaces"
+        );
+        self.ratio = self.ratio.map(|_| match cert.length {
+            0 => Ratio::of_counts(1, 1),
+            opt => Ratio::of_counts(self.steps, opt),
+        });
+        self.opt = OptCertificate {
+            length: cert.length,
+            lower_bound: cert.lower_bound,
+            exact: cert.exact,
+            witness: moves_to_string(&cert.witness),
+        };
+        self
+    }
 }
 
 /// Scores an ended game: certifies OPT for the final polygon and computes the ratios.

@@ -76,22 +76,23 @@ pub enum OptError {
 
 /// The LP budget for a certificate that must not hold a result up: blocks up to 300 cells,
 /// 200 LPs each, which proves OPT on most polygons of that size in well under a second
-/// (BENCHMARKS.md, "Exact OPT"). [`certify_opt`] does not use the LP yet (the server's
-/// results keep today's certificates until the proof can go on in the background).
+/// (BENCHMARKS.md, "Exact OPT"), for a caller that wants a strong certificate at once.
 pub const CERTIFY: ProofLimit = ProofLimit {
     max_lps: 200,
     max_cells: 300,
 };
 
 /// The budget of a proof that may take a while (seconds to minutes at 1 000 cells): what a
-/// server runs in the background.
+/// server runs in the background when [`certify_opt`] left a gap, replacing the result it
+/// gave with the proven one.
 pub const PROOF: ProofLimit = ProofLimit {
     max_lps: 5_000,
     max_cells: 5_000,
 };
 
-/// The best certificate for a tour of `p` from `start` that can be found quickly:
-/// [`certify_opt_with`] without linear programming ([`ProofLimit::NONE`]).
+/// The best certificate for a tour of `p` from `start` that can be found quickly (what a
+/// result is first scored against): [`certify_opt_with`] without linear programming
+/// ([`ProofLimit::NONE`]).
 pub fn certify_opt(p: &Polygon, start: Cell) -> Result<Certificate, OptError> {
     certify_opt_with(p, start, ProofLimit::NONE)
 }
