@@ -364,6 +364,90 @@ impl Model<'_> {
                 break;
             }
         }
+        if found.is_empty() {
+            found = self.min_cuts(x);
+        }
+        found
+    }
+
+    /// Exact separation, when the components found no cut: for every cell t, a maximum flow
+    /// from cell 0 to t with capacities x_e, stopped once it reaches 2; a flow below 2 leaves
+    /// a violated cut (the cells reachable from 0 in the residual graph). The components miss
+    /// cuts that mix edges above and below their thresholds: a bridge used once, say, beside
+    /// a cycle used once (a 16-cell polygon whose relaxation stayed at 24 against an OPT of 26
+    /// through 10 000 LPs without this). The flow needs only a few augmenting paths per cell,
+    /// so a round costs about as much as reading the graph a few times per cell.
+    fn min_cuts(&self, x: &[f64]) -> Vec<Vec<u32>> {
+        let n = self.g.len();
+        let mut found: Vec<Vec<u32>> = Vec::new();
+        // Residual capacity of arc 2e (from the first end to the second) and 2e + 1 (back).
+        let mut residual = vec![0.0f64; 2 * self.ends.len()];
+        let mut reached = vec![NONE; n];
+        let mut queue = Vec::with_capacity(n);
+        for t in 1..n as u32 {
+            for (e, &v) in x.iter().enumerate() {
+                residual[2 * e] = v.max(0.0);
+                residual[2 * e + 1] = v.max(0.0);
+            }
+            let mut flow = 0.0;
+            let mut cut_found = false;
+            while flow < 2.0 - VIOLATED {
+                // Breadth-first search for an augmenting path; `reached[w]` is the arc into w.
+                reached.fill(NONE);
+                reached[0] = u32::MAX - 1;
+                queue.clear();
+                queue.push(0u32);
+                let mut head = 0;
+                while head < queue.len() && reached[t as usize] == NONE {
+                    let v = queue[head];
+                    head += 1;
+                    for &e in &self.at[v as usize] {
+                        let (a, b) = self.ends[e as usize];
+                        let (arc, w) = if a == v { (2 * e, b) } else { (2 * e + 1, a) };
+                        if reached[w as usize] == NONE && residual[arc as usize] > 1e-9 {
+                            reached[w as usize] = arc;
+                            queue.push(w);
+                        }
+                    }
+                }
+                if reached[t as usize] == NONE {
+                    // No path: the reached cells are a side of a cut of capacity `flow`.
+                    let side: Vec<u32> = (0..n as u32)
+                        .filter(|&v| reached[v as usize] != NONE)
+                        .collect();
+                    let cut = self.boundary(&side);
+                    if !cut.is_empty() && !found.contains(&cut) {
+                        found.push(cut);
+                    }
+                    cut_found = true;
+                    break;
+                }
+                // The bottleneck along the path, then the push.
+                // The cell an arc leaves: arc 2e leaves the first end of edge e.
+                let tail = |arc: u32| {
+                    let (a, b) = self.ends[(arc / 2) as usize];
+                    if arc & 1 == 0 { a } else { b }
+                };
+                let mut push = 2.0 - flow;
+                let mut w = t;
+                while w != 0 {
+                    let arc = reached[w as usize];
+                    push = push.min(residual[arc as usize]);
+                    w = tail(arc);
+                }
+                let mut w = t;
+                while w != 0 {
+                    let arc = reached[w as usize];
+                    residual[arc as usize] -= push;
+                    residual[(arc ^ 1) as usize] += push;
+                    w = tail(arc);
+                }
+                flow += push;
+            }
+            if cut_found && found.len() >= 8 {
+                break;
+            }
+        }
         found
     }
 

@@ -744,7 +744,7 @@ fn held_karp_agrees_with_breadth_first_search_on_tiny_polygons() {
 fn the_lp_proof_meets_held_karp_up_to_18_cells() {
     let mut rng = Pcg64::seed_from_u64(34);
     let mut with_gap = 0;
-    for i in 0..90 {
+    for i in 0..400 {
         let n = 4 + i % 15;
         let p = random_polyomino(&mut rng, n, false);
         let start = p.sorted_cells()[i % p.len()];
@@ -769,11 +769,13 @@ fn the_lp_proof_meets_held_karp_up_to_18_cells() {
     );
 }
 
-/// Issue 34, item 3: not yet within a test's time (over 200 s at the test profile's
-/// opt-level 1); run with `cargo test --release -p lowerbound-game --lib -- --ignored
-/// first_1000_seeds`.
+/// Against the exhaustive search (IDA* over visited sets), on every polygon of the random
+/// map generator's first 1 000 seeds at 30 cells (odd seeds with a hole). The oracle is the
+/// slow part: about a minute in a release build (the LP about 2.5 s of it), over 200 s at the
+/// test profile's opt-level 1, so `.ci/run` runs it in release: `cargo test --release -p
+/// lowerbound-game --lib -- --ignored first_1000_seeds`.
 #[test]
-#[ignore = "over 200 s at opt-level 1: issue 34 item 3 is open"]
+#[ignore = "a minute in release, over 200 s at opt-level 1: .ci/run runs it with --release"]
 fn the_lp_proof_is_opt_on_the_random_maps_first_1000_seeds_at_30_cells() {
     use crate::adversary::random::random_polygon;
     let mut beyond_counting = 0;
@@ -825,4 +827,37 @@ fn the_lp_bound_is_exact_arithmetic_and_never_above_opt_when_stopped_early() {
             );
         }
     }
+}
+
+/// A bridge used once beside a 2 x 2 cycle used once is a violated cut that no component
+/// of the LP's support shows: before the exact separation by maximum flow this 16-cell
+/// polygon's proof stayed at 24 against an OPT of 26 through 10 000 LPs.
+#[test]
+fn the_lp_finds_the_cuts_its_components_miss() {
+    let cells = [
+        (1, -2),
+        (2, -2),
+        (-2, -1),
+        (-1, -1),
+        (0, -1),
+        (1, -1),
+        (2, -1),
+        (0, 0),
+        (2, 0),
+        (-2, 1),
+        (-1, 1),
+        (0, 1),
+        (2, 1),
+        (-1, 2),
+        (0, 2),
+        (-1, 3),
+    ];
+    let p = Polygon::new(cells.iter().map(|&(x, y)| Cell { x, y }));
+    let g = graph::Graph::new(&p);
+    let upper = heuristic_tour(&p, Cell::ORIGIN).unwrap().len() as u64;
+    let opt = held_karp_opt(&p, Cell::ORIGIN);
+    assert_eq!(opt, 26);
+    let proof = lp::prove(&g, g.index[&Cell::ORIGIN], upper, CERTIFY);
+    assert_eq!(proof.lower_bound, opt);
+    assert!(proof.lps <= 20, "{} LPs", proof.lps);
 }
