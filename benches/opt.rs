@@ -2,8 +2,8 @@
 //! `grid/random@1` polygons and the bundled maps, before (counting bounds, exact search of
 //! small polygons, blocks) and with the branch and cut on the tour's linear relaxation.
 //!
-//! Run: `cargo bench --bench opt -- [--seeds N] [--sizes 100,200,500,1000] [--lps N]
-//! [--maps]`. One line per size and hole count, as a Markdown table row (BENCHMARKS.md,
+//! Run: `cargo bench --bench opt -- [--seeds N] [--first-seed N] [--sizes 100,200,500,1000]
+//! [--lps N] [--maps]` (seeds from `--first-seed`, default 0). One line per size and hole count, as a Markdown table row (BENCHMARKS.md,
 //! "Exact OPT"); a progress line per polygon on standard error. Times are wall time of one
 //! thread; the LP budget is deterministic, so the exact shares are the same on every machine.
 
@@ -14,6 +14,7 @@ use lowerbound::game::offline::{self, ProofLimit};
 use std::time::Instant;
 
 struct Args {
+    first_seed: u64,
     seeds: u64,
     sizes: Vec<u64>,
     limit: ProofLimit,
@@ -22,6 +23,7 @@ struct Args {
 
 fn args() -> Args {
     let mut args = Args {
+        first_seed: 0,
         seeds: 100,
         sizes: vec![100, 200, 500, 1000],
         limit: offline::PROOF,
@@ -32,6 +34,7 @@ fn args() -> Args {
         let mut value = || it.next().unwrap_or_else(|| panic!("{a} needs a value"));
         match a.as_str() {
             "--seeds" => args.seeds = value().parse().expect("--seeds N"),
+            "--first-seed" => args.first_seed = value().parse().expect("--first-seed N"),
             "--sizes" => {
                 args.sizes = value()
                     .split(',')
@@ -80,7 +83,7 @@ fn main() {
     for &cells in &args.sizes {
         for holes in [0, cells / 20] {
             let mut rows = Vec::new();
-            for seed in 0..args.seeds {
+            for seed in args.first_seed..args.first_seed + args.seeds {
                 let p = random_polygon(cells, holes, seed).expect("a random polygon");
                 let row = measure(&p, args.limit);
                 eprintln!(

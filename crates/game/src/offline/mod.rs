@@ -106,7 +106,8 @@ pub fn certify_opt(p: &Polygon, start: Cell) -> Result<Certificate, OptError> {
 /// polygon is certified block by block (OPT is the sum of the OPTs of the parts that cut
 /// cells separate, `blocks`), and each block still open is given to the branch and cut on
 /// the tour's linear relaxation (`lp`), whose bounds are checked in exact arithmetic and
-/// whose integral tours become the witness when shorter. The witness is always verified (in
+/// whose integral tours become the witness when shorter; when a block is left open, the whole
+/// polygon's relaxation is tried too. The witness is always verified (in
 /// release builds too: the check is linear), and an error is returned instead of a
 /// certificate that does not check.
 pub fn certify_opt_with(
@@ -123,13 +124,24 @@ pub fn certify_opt_with(
         return certify_whole(p, start, limit);
     };
     let split = split?;
-    let lower_bound = whole.lower_bound.max(split.lower_bound);
-    let witness = if split.length < whole.length {
+    let mut lower_bound = whole.lower_bound.max(split.lower_bound);
+    let mut witness = if split.length < whole.length {
         verify_witness(p, start, &split.witness)?;
         split.witness
     } else {
         whole.witness
     };
+    // A block left open: the whole polygon's own proof as well. The branch and cut is
+    // sensitive to the order it meets cells in, and the whole can close what its block did
+    // not (a 200-cell polygon whose 187-cell block stayed at 194 against 196 through 5 000
+    // LPs, while the whole was proven in 107).
+    if lower_bound < witness.len() as u64 && p.len() <= limit.max_cells && limit.max_lps > 0 {
+        let again = certify_whole(p, start, limit)?;
+        lower_bound = lower_bound.max(again.lower_bound);
+        if again.witness.len() < witness.len() {
+            witness = again.witness;
+        }
+    }
     let length = witness.len() as u64;
     Ok(Certificate {
         length,
