@@ -92,32 +92,8 @@ async fn games_on_one_map_share_a_certificate_made_while_they_are_played() {
     let certificate = certificate.get().expect("certified within 5 s");
     // DFS plays the first game to the end in one request; its result carries the
     // certificate made in advance, which is the one certifying at the end gives.
-    let spec = GameSpec {
-        adversary: "grid/map@1".into(),
-        params: params.clone(),
-        seed: 1,
-        max_steps: None,
-    };
-    let (mut offline_game, filled) = Game::create(&spec).unwrap();
-    let mut dfs = crate::game::driver::strategy_for("dfs", "grid/map@1", Some(1)).unwrap();
-    dfs.start(&json!({"params": filled})).unwrap();
-    let mut walk = String::new();
-    let mut observation = offline_game.take_observation();
-    while offline_game.status() == GameStatus::Running {
-        let moves = dfs.moves(&observation).unwrap();
-        walk.push_str(moves.as_str().unwrap());
-        offline_game.apply(&offline_game.parse_moves(&moves).unwrap());
-        observation = offline_game.take_observation();
-    }
     let (created, _) = &games[0];
-    let reply = live
-        .apply_moves(&created.id, Some(&created.token), 0, json!(walk))
-        .await
-        .unwrap();
-    let MoveReply::Moved(body) = reply else {
-        panic!("the walk was refused: {reply:?}")
-    };
-    assert_eq!(body.status, GameStatus::Finished);
+    let (body, offline_game) = play_dfs_to_the_end(&live, created, "grid/map@1", &params).await;
     let result = body
         .result
         .expect("the reply that ends the game has its result");
@@ -336,21 +312,22 @@ fn a_polygon_only_the_proof_makes_exact() -> (Value, crate::game::offline::Certi
     panic!("no polygon among the first 32 seeds has a gap the proof closes");
 }
 
-/// Plays DFS on game `created` (on `grid/random@1` with `params`) to the end in one request;
-/// the reply's body.
+/// Plays DFS on game `created` (on `adversary` with `params`, seed 1) to the end in one
+/// request: the reply's body, and the same game played offline.
 async fn play_dfs_to_the_end(
     live: &Arc<LiveGames>,
     created: &Created,
+    adversary: &str,
     params: &Value,
-) -> MoveReplyBody {
+) -> (MoveReplyBody, Game) {
     let spec = GameSpec {
-        adversary: "grid/random@1".into(),
+        adversary: adversary.into(),
         params: params.clone(),
         seed: 1,
         max_steps: None,
     };
     let (mut offline_game, filled) = Game::create(&spec).unwrap();
-    let mut dfs = crate::game::driver::strategy_for("dfs", "grid/random@1", Some(1)).unwrap();
+    let mut dfs = crate::game::driver::strategy_for("dfs", adversary, Some(1)).unwrap();
     dfs.start(&json!({"params": filled})).unwrap();
     let mut walk = String::new();
     let mut observation = offline_game.take_observation();
@@ -368,7 +345,22 @@ async fn play_dfs_to_the_end(
         panic!("the walk was refused: {reply:?}")
     };
     assert_eq!(body.status, GameStatus::Finished);
-    body
+    (body, offline_game)
+}
+
+/// Creates a `grid/random@1` game with `params` and plays DFS on it to the end: its id and
+/// the ending reply's result.
+async fn a_random_map_game_played_by_dfs(
+    live: &Arc<LiveGames>,
+    params: &Value,
+) -> (String, Arc<Value>) {
+    let created = live
+        .create("grid/random@1".into(), params.clone(), Some(1), None, None)
+        .await
+        .unwrap();
+    let (body, _) = play_dfs_to_the_end(live, &created, "grid/random@1", params).await;
+    let result = body.result.expect("the ending reply has the result");
+    (created.id, result)
 }
 
 /// Checks that `result` is scored against `proof`: OPT exact, the ratio steps / OPT.
@@ -399,14 +391,9 @@ async fn a_proof_done_within_the_wait_makes_the_ending_reply_exact() {
     let (_dir, store) = temporary_store().await;
     let live =
         Arc::new(LiveGames::new(store).with_opt_proofs(1, std::time::Duration::from_secs(60)));
-    let created = live
-        .create("grid/random@1".into(), params.clone(), Some(1), None, None)
-        .await
-        .unwrap();
-    let body = play_dfs_to_the_end(&live, &created, &params).await;
-    let result = body.result.expect("the ending reply has the result");
+    let (id, result) = a_random_map_game_played_by_dfs(&live, &params).await;
     assert_scored_against(&result, &proof);
-    let stored = live.result(&created.id).await.unwrap().unwrap().unwrap();
+    let stored = live.result(&id).await.unwrap().unwrap().unwrap();
     assert_eq!(stored, result, "the stored result is the one replied");
 }
 
@@ -417,35 +404,26 @@ async fn a_proof_after_the_reply_makes_the_stored_result_and_the_replay_exact() 
     let live = Arc::new(LiveGames::new(store).with_opt_proofs(1, std::time::Duration::ZERO));
     // Held until the game has ended, so that the proof cannot be done before its end.
     live.proofs.hold(true);
-    let created = live
-        .create("grid/random@1".into(), params.clone(), Some(1), None, None)
-        .await
-        .unwrap();
-    let body = play_dfs_to_the_end(&live, &created, &params).await;
-    let replied = body.result.expect("the ending reply has the result");
+    let (id, result) = a_random_map_game_played_by_dfs(&live, &params).await;
+    let replied = result;
     assert_eq!(
         replied["opt"]["exact"],
         json!(false),
         "the reply did not wait"
     );
     assert_eq!(
-        live.result(&created.id)
-            .await
-            .unwrap()
-            .unwrap()
-            .unwrap()
-            .as_ref(),
+        live.result(&id).await.unwrap().unwrap().unwrap().as_ref(),
         &*replied,
         "stored as replied"
     );
     live.proofs.hold(false);
-    let stored = stored_result_once_exact(&live, &created.id).await;
+    let stored = stored_result_once_exact(&live, &id).await;
     assert_scored_against(&stored, &proof);
     assert_eq!(replied["steps"], stored["steps"]);
     assert_eq!(replied["decisions"], stored["decisions"]);
     assert_eq!(replied["polygon"], stored["polygon"]);
     // A replay of the game (as after a restart) gives the proven result.
-    let replayed = live.load(&created.id).await.unwrap().unwrap();
+    let replayed = live.load(&id).await.unwrap().unwrap();
     assert_eq!(
         replayed.lock().await.result.as_deref(),
         Some(&stored),
@@ -460,12 +438,8 @@ async fn a_server_started_later_proves_the_results_left_with_a_gap() {
     // A server that runs no proofs leaves the result with its gap.
     let without =
         Arc::new(LiveGames::new(store.clone()).with_opt_proofs(0, std::time::Duration::ZERO));
-    let created = without
-        .create("grid/random@1".into(), params.clone(), Some(1), None, None)
-        .await
-        .unwrap();
-    let body = play_dfs_to_the_end(&without, &created, &params).await;
-    assert_eq!(body.result.unwrap()["opt"]["exact"], json!(false));
+    let (id, result) = a_random_map_game_played_by_dfs(&without, &params).await;
+    assert_eq!(result["opt"]["exact"], json!(false));
     assert_eq!(
         store.unproven_results(10).await.unwrap().len(),
         1,
@@ -474,7 +448,7 @@ async fn a_server_started_later_proves_the_results_left_with_a_gap() {
     let live =
         Arc::new(LiveGames::new(store.clone()).with_opt_proofs(1, std::time::Duration::ZERO));
     live.resume_proofs().await;
-    let stored = stored_result_once_exact(&live, &created.id).await;
+    let stored = stored_result_once_exact(&live, &id).await;
     assert_scored_against(&stored, &proof);
     assert!(store.unproven_results(10).await.unwrap().is_empty());
 }
