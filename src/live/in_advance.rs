@@ -1,10 +1,8 @@
 //! Certificates computed in advance: a fixed map's final polygon is known before the first
 //! move, so its OPT is certified on a blocking thread while the game is played, once per map,
-//! and the last move's reply does not wait for a tour search. When that certificate leaves a
-//! gap, the map's proof of OPT is queued too (`proofs`).
+//! and the last move's reply does not wait for a tour search.
 
 use super::LiveGames;
-use super::proofs::Urgency;
 use crate::game::engine::{Game, GameSpec};
 use crate::game::grid::Cell;
 use crate::game::offline::{self, Certificate};
@@ -44,18 +42,11 @@ impl LiveGames {
         maps.insert(key, certificate.clone());
         drop(maps);
         let filled = certificate.clone();
-        let proofs = self.proofs.clone();
         tokio::task::spawn_blocking(move || {
             // A failure leaves it empty: the game is then certified when it ends, which
             // reports the failure where it always was.
             if let Ok(c) = offline::certify_opt(&polygon, Cell::ORIGIN) {
-                let gap = !c.exact;
                 let _ = filled.set(c);
-                // A gap left: its proof starts now, so that it is likely done when a game on
-                // the map ends.
-                if gap {
-                    proofs.submit(polygon, Urgency::Playing);
-                }
             }
         });
         Some(certificate)

@@ -10,11 +10,11 @@
 //! that several instances proving one game agree). Replays, the result route and leaderboards
 //! all read the stored result, so they take the new value from then on.
 //!
-//! Proofs are keyed by the polygon's drawing, so games on one map share one proof; a fixed
-//! map's proof starts when its first game is created. At most `at_once` proofs run, each on a
-//! thread of its own (a proof cannot be interrupted half-way, and a thread outside the async
-//! runtime lets the server shut down without waiting for it); at most [`PROOFS_QUEUED`] wait,
-//! the polygons of ended games ahead of those of games still being played. A proof refused
+//! Proofs are keyed by the polygon's drawing, so games on one map share one proof. A proof
+//! starts only when a game has finished on its polygon (never for games that may not end:
+//! work is spent only on results that exist). At most `at_once` proofs run, each on a thread
+//! of its own (a proof cannot be interrupted half-way, and a thread outside the async runtime
+//! lets the server shut down without waiting for it); at most [`PROOFS_QUEUED`] wait. A proof refused
 //! because the queue is full, or lost when the server stops, leaves the result as it was
 //! stored: correct, with its gap (at startup the newest such results are queued again,
 //! [`LiveGames::resume_proofs`]).
@@ -86,15 +86,6 @@ pub(super) enum Ticket {
     Refused,
 }
 
-/// Where a proof goes in the queue.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Urgency {
-    /// A game has ended on this polygon: ahead of the rest.
-    Ended,
-    /// A game is being played on it (a fixed map): behind.
-    Playing,
-}
-
 /// The key of a polygon explored from the origin: its drawing.
 fn key_of(polygon: &Polygon) -> String {
     polygon.drawing(Cell::ORIGIN).rows.join("\n")
@@ -134,7 +125,6 @@ impl Proofs {
     pub(super) fn submit(
         self: &Arc<Self>,
         polygon: Polygon,
-        urgency: Urgency,
     ) -> Option<watch::Receiver<Option<Arc<Certificate>>>> {
         if self.at_once == 0 {
             return None;
@@ -142,19 +132,7 @@ impl Proofs {
         let key = key_of(&polygon);
         let mut state = self.lock();
         if let Some(entry) = state.entries.get(&key) {
-            let receiver = entry.done.subscribe();
-            // A game ended on a polygon queued behind: it moves ahead.
-            if urgency == Urgency::Ended
-                && entry.polygon.is_some()
-                && let Some(at) = state.queue.iter().position(|k| *k == key)
-            {
-                let k = state
-                    .queue
-                    .remove(at)
-                    .expect("the position is in the queue");
-                state.queue.push_front(k);
-            }
-            return Some(receiver);
+            return Some(entry.done.subscribe());
         }
         if state.queue.len() >= PROOFS_QUEUED {
             drop(state);
@@ -179,10 +157,7 @@ impl Proofs {
                 waiting: Vec::new(),
             },
         );
-        match urgency {
-            Urgency::Ended => state.queue.push_front(key),
-            Urgency::Playing => state.queue.push_back(key),
-        }
+        state.queue.push_back(key);
         if state.running < self.at_once {
             state.running += 1;
             drop(state);
@@ -195,7 +170,7 @@ impl Proofs {
     /// Proves OPT of `polygon` if it can be done within the configured wait.
     pub(super) async fn within_wait(self: &Arc<Self>, polygon: Polygon) -> Ticket {
         let key = key_of(&polygon);
-        let Some(mut receiver) = self.submit(polygon, Urgency::Ended) else {
+        let Some(mut receiver) = self.submit(polygon) else {
             return Ticket::Refused;
         };
         let proven = tokio::time::timeout(self.wait, receiver.wait_for(Option::is_some)).await;
@@ -383,7 +358,7 @@ impl LiveGames {
                 continue;
             };
             let key = key_of(&polygon);
-            if self.proofs.submit(polygon, Urgency::Ended).is_some() {
+            if self.proofs.submit(polygon).is_some() {
                 self.proofs.upgrade_when_proven(&key, id, stored);
             }
         }
