@@ -227,6 +227,15 @@ impl TournamentSpec {
             return Err("`seeds` must not repeat a seed".into());
         }
         self.seeds = Some(seeds);
+        let step_limits = 1..=crate::game::engine::MAX_STEPS_LIMIT;
+        if let Some(m) = self.max_steps
+            && !step_limits.contains(&m)
+        {
+            return Err(format!(
+                "`max_steps` must be 1 to {}, not {m}",
+                step_limits.end()
+            ));
+        }
         let concurrency = self.concurrency.unwrap_or(DEFAULT_CONCURRENCY);
         if !(1..=16).contains(&concurrency) {
             return Err(format!("`concurrency` must be 1 to 16, not {concurrency}"));
@@ -420,6 +429,19 @@ mod tests {
         let mut c = base(json!([dfs]), cell.clone());
         c["concurrency"] = json!(17);
         assert!(spec(c).unwrap_err().contains("concurrency"));
+        // The step limit is checked even when no cell is a grid game (which alone takes it).
+        for bad in [0, crate::game::engine::MAX_STEPS_LIMIT + 1] {
+            let mut c = base(
+                json!([dfs]),
+                json!([{"adversary": "rays/star@1", "params": {"model": "none"}}]),
+            );
+            c["max_steps"] = json!(bad);
+            assert!(
+                spec(c)
+                    .unwrap_err()
+                    .contains("`max_steps` must be 1 to 10000000")
+            );
+        }
         let hook =
             |url: &str| json!([{"name": "w", "version": "1", "kind": "webhook", "url": url}]);
         assert!(spec(base(hook("http://127.0.0.1:9/play"), cell.clone())).is_ok());
