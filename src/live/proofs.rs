@@ -119,19 +119,19 @@ impl Proofs {
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// Asks for OPT of `polygon` (explored from the origin) to be proven: the receiver of its
-    /// certificate, or `None` when no proof will be made. Must be called within the runtime
-    /// (it may start a worker task).
-    pub(super) fn submit(
+    /// Asks for OPT of `polygon` (explored from the origin; `key` is its [`key_of`]) to be
+    /// proven: the receiver of its certificate, or `None` when no proof will be made. Must be
+    /// called within the runtime (it may start a worker task).
+    fn submit(
         self: &Arc<Self>,
+        key: &str,
         polygon: Polygon,
     ) -> Option<watch::Receiver<Option<Arc<Certificate>>>> {
         if self.at_once == 0 {
             return None;
         }
-        let key = key_of(&polygon);
         let mut state = self.lock();
-        if let Some(entry) = state.entries.get(&key) {
+        if let Some(entry) = state.entries.get(key) {
             return Some(entry.done.subscribe());
         }
         if state.queue.len() >= PROOFS_QUEUED {
@@ -150,14 +150,14 @@ impl Proofs {
         }
         let (done, receiver) = watch::channel(None);
         state.entries.insert(
-            key.clone(),
+            key.to_string(),
             Entry {
                 polygon: Some(polygon),
                 done,
                 waiting: Vec::new(),
             },
         );
-        state.queue.push_back(key);
+        state.queue.push_back(key.to_string());
         if state.running < self.at_once {
             state.running += 1;
             drop(state);
@@ -170,7 +170,7 @@ impl Proofs {
     /// Proves OPT of `polygon` if it can be done within the configured wait.
     pub(super) async fn within_wait(self: &Arc<Self>, polygon: Polygon) -> Ticket {
         let key = key_of(&polygon);
-        let Some(mut receiver) = self.submit(polygon) else {
+        let Some(mut receiver) = self.submit(&key, polygon) else {
             return Ticket::Refused;
         };
         let proven = tokio::time::timeout(self.wait, receiver.wait_for(Option::is_some)).await;
@@ -358,7 +358,7 @@ impl LiveGames {
                 continue;
             };
             let key = key_of(&polygon);
-            if self.proofs.submit(polygon).is_some() {
+            if self.proofs.submit(&key, polygon).is_some() {
                 self.proofs.upgrade_when_proven(&key, id, stored);
             }
         }
