@@ -2,6 +2,7 @@
 //! ratio in the block game (the search itself is [`crate::game::search`]), print the answer
 //! with node counts and time, and write the winning strategy as a decision table.
 
+use crate::game::search::restrict::Family;
 use crate::game::search::{Problem, Solver};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -20,6 +21,12 @@ pub struct SearchArgs {
     /// Do not require an exit cell (the final-block variant: the block cannot be chained).
     #[arg(long)]
     pub no_exit: bool,
+    /// Take answers away from the adversary (repeat to combine): `one-cell` (at most one new
+    /// free cell per answer) or `width-1`, `width-2`, `width-3` (no square of free cells
+    /// wider than that). An adversary win is still a certificate over every robot walk; a
+    /// robot win proves nothing about the full game (spec/restricted-search.md).
+    #[arg(long, value_name = "FAMILY", value_parser = Family::parse)]
+    pub restrict: Vec<Family>,
     /// Worker threads (default: every core).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -223,7 +230,7 @@ pub fn run(args: &SearchArgs) -> ExitCode {
     let (rows, cols) = args.box_size;
     let (num, den) = args.ratio;
     let problem = match Problem::new(rows, cols, num, den, !args.no_exit) {
-        Ok(p) => p,
+        Ok(p) => p.restricted(&args.restrict),
         Err(e) => {
             eprintln!("lowerbound search-adversary: {e}");
             return ExitCode::FAILURE;
@@ -252,12 +259,18 @@ pub fn run(args: &SearchArgs) -> ExitCode {
         }
     };
     let solver = Solver::new(problem, args.memory_mb << 20, threads > 1);
+    let restriction = solver.problem().restriction.describe();
     let label = format!(
-        "box {rows}x{cols} ratio {num}/{den} {}",
+        "box {rows}x{cols} ratio {num}/{den} {}{}",
         if args.no_exit {
             "no exit"
         } else {
             "exit required"
+        },
+        if restriction.is_empty() {
+            String::new()
+        } else {
+            format!(" restricted to {restriction}")
         }
     );
     let before = match &args.checkpoint {
@@ -361,8 +374,15 @@ pub fn run(args: &SearchArgs) -> ExitCode {
     let commits = table.decisions.iter().filter(|(_, a)| a.commit).count();
     let comments = vec![
         format!(
-            "Written by `lowerbound search-adversary --box {rows}x{cols} --ratio {num}/{den}{}`.",
-            if args.no_exit { " --no-exit" } else { "" }
+            "Written by `lowerbound search-adversary --box {rows}x{cols} --ratio {num}/{den}{}{}`.",
+            if args.no_exit { " --no-exit" } else { "" },
+            solver
+                .problem()
+                .restriction
+                .families()
+                .iter()
+                .map(|f| format!(" --restrict {f}"))
+                .collect::<String>()
         ),
         format!(
             "{} decisions, {commits} of them commits; cell (r, c) is bit r * {cols} + c.",

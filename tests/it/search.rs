@@ -151,6 +151,58 @@ fn the_4x5_strategy_passes_the_walk_check_at_exactly_9_8() {
     assert!(solver.strategy().is_none());
 }
 
+#[test]
+fn a_restricted_adversary_wins_only_with_answers_of_the_full_game() {
+    use lowerbound::game::search::restrict::Family;
+    let solve_restricted = |families: &[Family], num, den| {
+        let problem = Problem::new(4, 5, num, den, true)
+            .unwrap()
+            .restricted(families);
+        let solver = Solver::new(problem, MEMORY, false);
+        (solver.solve(), solver)
+    };
+    // C16 is orthogonally convex: the orthoconvex adversary still certifies 9/8 in 4 x 5, and
+    // its table passes the walk check of the full game (every robot walk, every answer legal).
+    let (win, solver) = solve_restricted(&[Family::Orthoconvex], 9, 8);
+    assert!(win);
+    let table = solver.strategy().expect("the adversary wins");
+    let check = check_table(&table);
+    assert_eq!((check.missing, check.bad_answers), (0, 0), "{check:?}");
+    assert!(check.violations.is_empty(), "{:?}", check.violations);
+    assert_eq!(check.minimum, Some(Ratio::new(9, 8)));
+    // Every polygon it ends with is orthogonally convex (checked here row by row and column
+    // by column, apart from the search's masks).
+    let finals = single_step_finishes(&table);
+    assert!(!finals.is_empty());
+    let contiguous = |cells: Vec<u32>| {
+        cells.is_empty() || cells[cells.len() - 1] - cells[0] + 1 == cells.len() as u32
+    };
+    for &p in finals.keys() {
+        let free = |r: u32, c: u32| p >> (r * 5 + c) & 1 == 1;
+        for r in 0..4 {
+            assert!(
+                contiguous((0..5).filter(|&c| free(r, c)).collect()),
+                "{p:#x}"
+            );
+        }
+        for c in 0..5 {
+            assert!(
+                contiguous((0..4).filter(|&r| free(r, c)).collect()),
+                "{p:#x}"
+            );
+        }
+    }
+    // Fewer answers never make the adversary stronger: 9/8 + 1/2000 stays lost, and the
+    // families without C16 (it needs two new free cells in one answer and holds 3 x 3
+    // squares) lose 9/8 itself.
+    assert!(!solve_restricted(&[Family::Orthoconvex], 2251, 2000).0);
+    for family in [Family::OneCell, Family::Width(1), Family::Width(2)] {
+        assert!(!solve_restricted(&[family], 9, 8).0, "{family}");
+    }
+    // Width 3 forbids only 4 x 4 squares, which C16 does not hold: 9/8 stands.
+    assert!(solve_restricted(&[Family::Width(3)], 9, 8).0);
+}
+
 /// The fewest steps to finish every final polygon of `t`, by the plain single-step breadth
 /// first enumeration of (F, V, position, committed) the level-by-level checker replaced:
 /// slow and memory-hungry, but it shares no code with it.

@@ -47,6 +47,10 @@ pub struct Header {
     /// Whether mirrored positions of a square box share their entries (the keys differ
     /// otherwise).
     pub symmetry: bool,
+    /// The restricted families, as `--restrict` names them, joined by commas; empty (and
+    /// absent from checkpoints written before restrictions existed) for the full game.
+    #[serde(default)]
+    pub restrict: String,
     /// Robot nodes expanded so far, over every run that led to this checkpoint.
     pub robot_nodes: u64,
     /// Memo hits so far.
@@ -83,7 +87,7 @@ impl Header {
     /// version 2`.
     fn describe(&self) -> String {
         format!(
-            "box {}x{} ratio {}/{} {}{}, search version {}",
+            "box {}x{} ratio {}/{} {}{}{}, search version {}",
             self.rows,
             self.cols,
             self.num,
@@ -97,6 +101,11 @@ impl Header {
                 ""
             } else {
                 " without symmetry"
+            },
+            if self.restrict.is_empty() {
+                String::new()
+            } else {
+                format!(" restricted to {}", self.restrict)
             },
             self.search_version
         )
@@ -126,6 +135,7 @@ impl Solver {
             den: p.den,
             need_exit: p.need_exit,
             symmetry: self.symmetry,
+            restrict: p.restriction.describe(),
             robot_nodes: st.robot_nodes,
             memo_hits: st.memo_hits,
             opt_calls: st.opt_calls,

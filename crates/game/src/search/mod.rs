@@ -35,12 +35,14 @@
 pub mod board;
 pub mod checkpoint;
 pub mod memo;
+pub mod restrict;
 pub mod strategy;
 pub mod tours;
 
 use board::{Board, Mask, bit};
 use memo::{Interval, Memo, OptBounds, OptCache};
 use rayon::prelude::*;
+use restrict::{Family, Restriction};
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use tours::{Tours, cheap_opt_bound, completion_lower_bound, greedy_completion, greedy_tour};
@@ -62,6 +64,8 @@ pub struct Problem {
     /// Whether the final polygon needs an exit cell (chainable blocks); off is the
     /// final-block variant.
     pub need_exit: bool,
+    /// The answers taken away from the adversary (none: the full game).
+    pub restriction: Restriction,
 }
 
 impl Problem {
@@ -81,11 +85,19 @@ impl Problem {
             ));
         }
         Ok(Problem {
+            restriction: Restriction::new(&board, &[]),
             board,
             num,
             den,
             need_exit,
         })
+    }
+
+    /// The same problem with the adversary restricted to every one of `families`
+    /// ([`restrict`]): an adversary win is still a strategy of the full game.
+    pub fn restricted(mut self, families: &[Family]) -> Problem {
+        self.restriction = Restriction::new(&self.board, families);
+        self
     }
 
     /// The least robot value the adversary wins with against OPT `opt`: ceil(A opt / B)
@@ -403,7 +415,10 @@ impl Solver {
     /// that many steps.
     fn commit(&self, free: Mask, visited: Mask, at: u32, steps: Option<i32>) -> Commit {
         let b = &self.problem.board;
-        if !b.is_simple(free) || (self.problem.need_exit && b.exit_of(free).is_none()) {
+        if !b.is_simple(free)
+            || (self.problem.need_exit && b.exit_of(free).is_none())
+            || !self.problem.restriction.allows_final(free, b.full())
+        {
             return Commit::Illegal;
         }
         let Some(s) = steps else {
@@ -501,9 +516,14 @@ impl Solver {
     }
 
     /// The adversary's legal answers when the robot enters `f`: the free subsets of the
-    /// unknown box neighbours, most free first, with the new free and known sets.
+    /// unknown box neighbours that the restriction allows, fewest free first, with the new
+    /// free and known sets.
     fn answers(&self, free: Mask, known: Mask, f: u32) -> Vec<(Mask, Mask, Mask)> {
-        const ORDER: [u32; 16] = [15, 7, 11, 13, 14, 3, 5, 6, 9, 10, 12, 1, 2, 4, 8, 0];
+        // Fewest free cells first: an answer that reveals little leaves the commit (and the
+        // small blocks that win) within reach, and it is the answer that wins far more often
+        // than the others, so an adversary node usually ends with its first answer (half the
+        // robot nodes of most free first on 4 x 5 to 5 x 5, fewer than half in 4 x 6 at 9/8).
+        const ORDER: [u32; 16] = [0, 1, 2, 4, 8, 3, 5, 6, 9, 10, 12, 7, 11, 13, 14, 15];
         let b = &self.problem.board;
         let unknown = b.neighbours(f) & !known;
         let known2 = known | unknown;
@@ -523,8 +543,9 @@ impl Solver {
                     .filter(|&j| sub >> j & 1 == 1)
                     .fold(0, |m, j| m | bit(cells[j]));
                 let free2 = free | add;
-                b.feasible(free2, known2, self.problem.need_exit)
-                    .then_some((add, free2, known2))
+                (self.problem.restriction.allows(add, free2, known2 & !free2)
+                    && b.feasible(free2, known2, self.problem.need_exit))
+                .then_some((add, free2, known2))
             })
             .collect()
     }
