@@ -26,21 +26,14 @@ threads=${THREADS:-2}
 earlier_mb=${EARLIER_MB:-10000}
 memory_mb=${MEMORY_MB:-900}
 cd "$(dirname "$0")/.."
-nice -n 10 cargo build --release --bin lowerbound >&2
+source benches/support/timed.sh
 now=target/release/lowerbound
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
 
-# Runs one search under /usr/bin/time; sets `cell` (nodes, wall, CPU, peak), `wall`, `peak`
-# (MiB) and `answer`.
+# Runs one search; sets `cell` (nodes, wall, CPU, peak), `wall`, `peak` (MiB) and `answer`.
 run() {
-  local bin=$1 box=$2 ratio=$3 mb=$4
-  /usr/bin/time -f "%e %U %S %M" -o "$out/time" "$bin" search-adversary --box "$box" \
-    --ratio "$ratio" --threads "$threads" --memory-mb "$mb" >"$out/stdout" 2>"$out/stderr" || true
-  read -r wall user sys kb <"$out/time"
-  local cpu nodes
-  cpu=$(awk -v u="$user" -v s="$sys" 'BEGIN { printf "%.0f", u + s }')
-  peak=$(( kb / 1024 ))
+  local bin=$1 box=$2 ratio=$3 mb=$4 nodes
+  timed "$bin" search-adversary --box "$box" --ratio "$ratio" --threads "$threads" \
+    --memory-mb "$mb"
   nodes=$(grep -o 'robot nodes [0-9]*' "$out/stdout" | head -1 | grep -o '[0-9]*$' || echo "?")
   answer=$(grep -o 'adversary wins\|robot wins\|undecided' "$out/stdout" | head -1 || echo "?")
   cell="$nodes, $wall s / $cpu s, $peak MiB"

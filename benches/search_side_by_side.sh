@@ -28,18 +28,8 @@ cases=("$@")
 [[ ${#cases[@]} -gt 0 ]] || cases=(4,7,7,6 5,5,8,7 5,6,2251,2000)
 memory=${MEMORY_MB:-2048}
 cd "$(dirname "$0")/.."
-nice -n 10 cargo build --release --bin lowerbound >&2
+source benches/support/timed.sh
 lb=target/release/lowerbound
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
-
-# Runs a command under /usr/bin/time; sets `wall`, `cpu` (user + system) and `peak` (MiB).
-timed() {
-  /usr/bin/time -f "%e %U %S %M" -o "$out/time" "$@" >"$out/stdout" 2>"$out/stderr" || true
-  read -r wall user sys kb <"$out/time"
-  cpu=$(awk -v u="$user" -v s="$sys" 'BEGIN { printf "%.2f", u + s }')
-  peak=$(( kb / 1024 ))
-}
 
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo
