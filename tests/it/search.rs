@@ -576,6 +576,10 @@ fn the_command_answers_writes_a_table_and_rejects_bad_input() {
             vec!["--box", "4x5", "--ratio", "7/6", "--time-limit", "0"],
             "a time limit is a number of seconds above 0",
         ),
+        (
+            vec!["--box", "4x5", "--ratio", "7/6", "--restrict", "convex"],
+            "a restriction is one of one-cell, orthoconvex, width-1",
+        ),
     ] {
         let o = Command::new(bin)
             .arg("search-adversary")

@@ -298,6 +298,32 @@ mod tests {
                 "{e}"
             );
         }
+        // A restricted search is another question, both ways; a checkpoint written before
+        // restrictions existed (no `restrict` in its header) is of the full game.
+        let restricted = || {
+            Solver::new(
+                Problem::new(3, 4, 7, 6, true)
+                    .unwrap()
+                    .restricted(&[crate::search::restrict::Family::Orthoconvex]),
+                8 << 20,
+                false,
+            )
+        };
+        let e = restricted().read_checkpoint(&mut &file[..]).unwrap_err();
+        assert!(e.to_string().contains("restricted to orthoconvex"), "{e}");
+        let mut narrow = Vec::new();
+        restricted().write_checkpoint(&mut narrow, 0.1).unwrap();
+        let e = solver(3, 4, 7, 6)
+            .read_checkpoint(&mut &narrow[..])
+            .unwrap_err();
+        assert!(e.to_string().contains("restricted to orthoconvex"), "{e}");
+        let field = b",\"restrict\":\"\"";
+        let at = file
+            .windows(field.len())
+            .position(|w| w == field)
+            .expect("the header names the restriction");
+        let old = [&file[..at], &file[at + field.len()..]].concat();
+        assert!(solver(3, 4, 7, 6).read_checkpoint(&mut &old[..]).is_ok());
         let mut versioned = String::from_utf8_lossy(&file).into_owned();
         versioned = versioned.replacen(
             &format!("\"search_version\":{SEARCH_VERSION}"),
