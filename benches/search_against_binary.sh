@@ -31,11 +31,10 @@ now=target/release/lowerbound
 
 # Runs one search; sets `cell` (nodes, wall, CPU, peak), `wall`, `peak` (MiB) and `answer`.
 run() {
-  local bin=$1 box=$2 ratio=$3 mb=$4 nodes
+  local bin=$1 box=$2 ratio=$3 mb=$4
   timed "$bin" search-adversary --box "$box" --ratio "$ratio" --threads "$threads" \
     --memory-mb "$mb"
-  nodes=$(grep -o 'robot nodes [0-9]*' "$out/stdout" | head -1 | grep -o '[0-9]*$' || echo "?")
-  answer=$(grep -o 'adversary wins\|robot wins\|undecided' "$out/stdout" | head -1 || echo "?")
+  read_search
   cell="$nodes, $wall s / $cpu s, $peak MiB"
 }
 

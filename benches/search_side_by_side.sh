@@ -46,12 +46,10 @@ for case in "${cases[@]}"; do
     ref_cpu=$cpu ref_wall=$wall
   fi
   cells=()
-  answer="?"
   for threads in 1 2; do
     timed "$lb" search-adversary --box "${rows}x${cols}" --ratio "$num/$den" \
       --threads "$threads" --memory-mb "$memory"
-    answer=$(grep -o 'adversary wins\|robot wins\|undecided' "$out/stdout" | head -1 || echo "?")
-    nodes=$(grep -o 'robot nodes [0-9]*' "$out/stdout" | head -1 | grep -o '[0-9]*$' || echo "?")
+    read_search
     cells+=("$nodes, $cpu s / $wall s, $peak")
     [[ $threads == 1 ]] && one_cpu=$cpu
     [[ $threads == 2 ]] && two_wall=$wall

@@ -1,5 +1,5 @@
 # Shared by the search benchmark scripts (sourced, not run). Builds the release binary, makes
-# the scratch directory `out` (removed on exit) and defines `timed`.
+# the scratch directory `out` (removed on exit) and defines `timed` and `read_search`.
 nice -n 10 cargo build --release --bin lowerbound >&2
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
@@ -11,4 +11,11 @@ timed() {
   read -r wall user sys kb <"$out/time"
   cpu=$(awk -v u="$user" -v s="$sys" 'BEGIN { printf "%.2f", u + s }')
   peak=$(( kb / 1024 ))
+}
+
+# After `timed lowerbound search-adversary ...`: sets `nodes` (robot nodes) and `answer`
+# (adversary wins, robot wins or undecided) from its output, `?` when it printed neither.
+read_search() {
+  nodes=$(grep -o 'robot nodes [0-9]*' "$out/stdout" | head -1 | grep -o '[0-9]*$' || echo "?")
+  answer=$(grep -o 'adversary wins\|robot wins\|undecided' "$out/stdout" | head -1 || echo "?")
 }

@@ -2,7 +2,7 @@
 //! ratio in the block game (the search itself is [`crate::game::search`]), print the answer
 //! with node counts and time, and write the winning strategy as a decision table.
 
-use crate::game::search::restrict::Family;
+use crate::game::search::restrict::{Family, Restriction};
 use crate::game::search::{Problem, Solver};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -22,9 +22,10 @@ pub struct SearchArgs {
     #[arg(long)]
     pub no_exit: bool,
     /// Take answers away from the adversary (repeat to combine): `one-cell` (at most one new
-    /// free cell per answer) or `width-1`, `width-2`, `width-3` (no square of free cells
-    /// wider than that). An adversary win is still a certificate over every robot walk; a
-    /// robot win proves nothing about the full game (spec/restricted-search.md).
+    /// free cell per answer), `orthoconvex` (every row and column of the polygon contiguous)
+    /// or `width-1`, `width-2`, `width-3` (no square of free cells wider than that). An
+    /// adversary win is still a certificate over every robot walk; a robot win proves nothing
+    /// about the full game (spec/restricted-search.md).
     #[arg(long, value_name = "FAMILY", value_parser = Family::parse)]
     pub restrict: Vec<Family>,
     /// Worker threads (default: every core).
@@ -259,7 +260,6 @@ pub fn run(args: &SearchArgs) -> ExitCode {
         }
     };
     let solver = Solver::new(problem, args.memory_mb << 20, threads > 1);
-    let restriction = solver.problem().restriction.describe();
     let label = format!(
         "box {rows}x{cols} ratio {num}/{den} {}{}",
         if args.no_exit {
@@ -267,11 +267,7 @@ pub fn run(args: &SearchArgs) -> ExitCode {
         } else {
             "exit required"
         },
-        if restriction.is_empty() {
-            String::new()
-        } else {
-            format!(" restricted to {restriction}")
-        }
+        Restriction::label(&solver.problem().restriction.describe())
     );
     let before = match &args.checkpoint {
         Some(path) => match load_checkpoint(&solver, path) {

@@ -15,6 +15,7 @@
 //! - the u64 `u64::MAX`, then the same for each OPT shard with entries of two u64;
 //! - the u64 `u64::MAX` and the line `end\n`, so that a cut file is told from a whole one.
 
+use super::restrict::Restriction;
 use super::{SEARCH_VERSION, Solver, Stats};
 use serde::{Deserialize, Serialize};
 use std::io::{self, BufRead, Write};
@@ -102,11 +103,7 @@ impl Header {
             } else {
                 " without symmetry"
             },
-            if self.restrict.is_empty() {
-                String::new()
-            } else {
-                format!(" restricted to {}", self.restrict)
-            },
+            Restriction::label(&self.restrict),
             self.search_version
         )
     }

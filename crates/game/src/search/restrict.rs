@@ -58,8 +58,9 @@ impl fmt::Display for Family {
 }
 
 /// The families a search is restricted to (none: the full game), with the squares the
-/// width families forbid, per cell.
-#[derive(Clone, Debug, Default)]
+/// width families forbid, per cell. Made by [`Restriction::new`] for its box (the tables are
+/// per cell, so there is no box-free default).
+#[derive(Clone, Debug)]
 pub struct Restriction {
     families: Vec<Family>,
     one_cell: bool,
@@ -132,9 +133,22 @@ impl Restriction {
             .join(",")
     }
 
+    /// The words a label adds for the families named `names` (as [`Restriction::describe`]
+    /// gives them): ` restricted to orthoconvex`, nothing for the full game.
+    pub fn label(names: &str) -> String {
+        if names.is_empty() {
+            String::new()
+        } else {
+            format!(" restricted to {names}")
+        }
+    }
+
     /// Whether the adversary may answer by making the cells of `add` free, the polygon's
     /// free cells then being `free2` (which holds `add`) and its blocked cells `blocked`.
     pub fn allows(&self, add: Mask, free2: Mask, blocked: Mask) -> bool {
+        if self.is_none() {
+            return true;
+        }
         if self.one_cell && add.count_ones() > 1 {
             return false;
         }
