@@ -24,6 +24,9 @@
 use super::graph::{Bfs, Graph, NONE};
 use crate::grid::Dir;
 use microlp::{ComparisonOp, OptimizationDirection, Problem, Solution, Variable};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_pcg::Pcg64;
 use std::collections::HashMap;
 
 /// How much work a proof may do, counted in linear programs solved (a round of cuts or a
@@ -111,19 +114,87 @@ struct Node {
     rows: Vec<u32>,
 }
 
+/// The LP budget of the first attempt of a proof, and the unit of the later ones
+/// ([`prove`]): most proofs at 500 cells need 10 to 250 LPs.
+const RESTART_LPS: u64 = 250;
+
 /// Tries to prove that `upper` (the length of a known tour from cell `s`) is OPT for the
 /// connected graph `g` with at least two cells, within `limit`.
+///
+/// The branch and cut is restarted with the edges in another order (a seeded shuffle, so
+/// the outcome is still a function of the polygon) after budgets of 250, 250, 500, 250, 250,
+/// 500, 1 000, ... LPs (Luby's sequence, the restart schedule that is within a logarithmic
+/// factor of the best fixed one for a run time of any distribution). The order decides the
+/// LP's vertices and the branching, and the proof's length depends on it wildly: a 467-cell
+/// block that stayed at 476 against a tour of 478 through 5 000 LPs in the graph's own order
+/// is proven in 209 LPs after one shuffle of eight tried, and the 187-cell block of
+/// BENCHMARKS.md's seed 15 in 29. Every attempt starts from the best tour found so far, and
+/// the bound proven is the best any attempt proved.
 pub(crate) fn prove(g: &Graph, s: u32, upper: u64, limit: ProofLimit) -> Proof {
+    let mut proof = Proof {
+        lower_bound: 0,
+        tour: None,
+        lps: 0,
+    };
+    let mut best = upper;
+    for (order, budget) in (0u64..).zip(luby().map(|k| k * RESTART_LPS)) {
+        let left = limit.max_lps.saturating_sub(proof.lps);
+        if left == 0 {
+            break;
+        }
+        let budget = ProofLimit {
+            max_lps: budget.min(left),
+            ..limit
+        };
+        let run = attempt(g, s, best, budget, order);
+        proof.lps += run.lps;
+        if let Some(tour) = run.tour
+            && (tour.len() as u64) < best
+        {
+            best = tour.len() as u64;
+            proof.tour = Some(tour);
+        }
+        proof.lower_bound = proof.lower_bound.max(run.lower_bound);
+        if proof.lower_bound >= best {
+            break;
+        }
+    }
+    proof.lower_bound = proof.lower_bound.min(best);
+    proof
+}
+
+/// Luby's sequence 1, 1, 2, 1, 1, 2, 4, 1, 1, 2, 1, 1, 2, 4, 8, ...: the i-th term (from 1)
+/// is 2^(k-1) when i = 2^k - 1, else the term at i - 2^(k-1) + 1 for 2^(k-1) <= i < 2^k - 1.
+fn luby() -> impl Iterator<Item = u64> {
+    (1u64..).map(|mut i| {
+        loop {
+            let k = 64 - i.leading_zeros();
+            if i == (1 << k) - 1 {
+                return 1 << (k - 1);
+            }
+            i -= (1 << (k - 1)) - 1;
+        }
+    })
+}
+
+/// One branch and cut within `limit`, with the edges in the graph's own order (`order` 0)
+/// or shuffled by the seed `order`.
+pub(crate) fn attempt(g: &Graph, s: u32, upper: u64, limit: ProofLimit, order: u64) -> Proof {
     let mut ends = Vec::new();
-    let mut at = vec![Vec::new(); g.len()];
     for v in 0..g.len() as u32 {
         for (_, w) in g.neighbours(v) {
             if v < w {
-                at[v as usize].push(ends.len() as u32);
-                at[w as usize].push(ends.len() as u32);
                 ends.push((v, w));
             }
         }
+    }
+    if order > 0 {
+        ends.shuffle(&mut Pcg64::seed_from_u64(order));
+    }
+    let mut at = vec![Vec::new(); g.len()];
+    for (e, &(v, w)) in (0u32..).zip(&ends) {
+        at[v as usize].push(e);
+        at[w as usize].push(e);
     }
     // The variables' handles, in the order every LP of the proof declares them
     // (`Model::solve_fresh`): the edges, then the escape.
@@ -909,5 +980,14 @@ impl Model<'_> {
                     .expect("an edge joins neighbours")
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_restart_budgets_follow_luby() {
+        let first: Vec<u64> = super::luby().take(15).collect();
+        assert_eq!(first, [1, 1, 2, 1, 1, 2, 4, 1, 1, 2, 1, 1, 2, 4, 8]);
     }
 }

@@ -769,6 +769,40 @@ fn the_lp_proof_meets_held_karp_up_to_18_cells() {
     );
 }
 
+/// A proof's restarts shuffle the edges: in every order the proof is still exact (its bound
+/// is Held-Karp's OPT, its tour verifies), since the order only picks among the LP's optima
+/// and the branching. The polygons are small enough that the graph's own order proves them
+/// in the first attempt, so without this the shuffled orders would go unchecked here.
+#[test]
+fn a_proof_in_a_shuffled_edge_order_still_meets_held_karp() {
+    let mut rng = Pcg64::seed_from_u64(35);
+    for i in 0..120 {
+        let p = random_polyomino(&mut rng, 6 + i % 13, false);
+        let start = p.sorted_cells()[i % p.len()];
+        let opt = held_karp_opt(&p, start);
+        let g = graph::Graph::new(&p);
+        let s = g.index[&start];
+        let upper = heuristic_tour(&p, start).expect("connected").len() as u64;
+        for order in 1..=3 {
+            let limit = lp::ProofLimit {
+                max_lps: 1_000_000,
+                max_cells: usize::MAX,
+            };
+            let proof = lp::attempt(&g, s, upper, limit, order);
+            let length = proof.tour.as_ref().map_or(upper, |tour| {
+                verify_witness(&p, start, tour).expect("the LP's tour verifies");
+                tour.len() as u64
+            });
+            assert_eq!(
+                (proof.lower_bound, length),
+                (opt, opt),
+                "order {order}, polygon {:?} from {start}",
+                p.sorted_cells()
+            );
+        }
+    }
+}
+
 /// Against the exhaustive search (IDA* over visited sets), on every polygon of the random
 /// map generator's first 1 000 seeds at 30 cells (odd seeds with a hole). The oracle is the
 /// slow part: about a minute in a release build (the LP about 2.5 s of it), over 200 s at the
