@@ -22,8 +22,9 @@ pub struct SearchArgs {
     #[arg(long)]
     pub no_exit: bool,
     /// Take answers away from the adversary (repeat to combine): `one-cell` (at most one new
-    /// free cell per answer), `orthoconvex` (every row and column of the polygon contiguous)
-    /// or `width-1`, `width-2`, `width-3` (no square of free cells wider than that). An
+    /// free cell per answer), `orthoconvex` (every row and column of the polygon contiguous),
+    /// `convex-across` (every line across the box contiguous: the columns of a box wider than
+    /// tall) or `width-1`, `width-2`, `width-3` (no square of free cells wider than that). An
     /// adversary win is still a certificate over every robot walk; a robot win proves nothing
     /// about the full game (spec/restricted-search.md).
     #[arg(long, value_name = "FAMILY", value_parser = Family::parse)]

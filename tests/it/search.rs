@@ -177,20 +177,25 @@ fn a_restricted_adversary_wins_only_with_answers_of_the_full_game() {
     let contiguous = |cells: Vec<u32>| {
         cells.is_empty() || cells[cells.len() - 1] - cells[0] + 1 == cells.len() as u32
     };
+    let row_contiguous =
+        |p: u64, r: u32| contiguous((0..5).filter(|&c| p >> (r * 5 + c) & 1 == 1).collect());
+    let column_contiguous =
+        |p: u64, c: u32| contiguous((0..4).filter(|&r| p >> (r * 5 + c) & 1 == 1).collect());
     for &p in finals.keys() {
-        let free = |r: u32, c: u32| p >> (r * 5 + c) & 1 == 1;
-        for r in 0..4 {
-            assert!(
-                contiguous((0..5).filter(|&c| free(r, c)).collect()),
-                "{p:#x}"
-            );
-        }
-        for c in 0..5 {
-            assert!(
-                contiguous((0..4).filter(|&r| free(r, c)).collect()),
-                "{p:#x}"
-            );
-        }
+        assert!((0..4).all(|r| row_contiguous(p, r)), "{p:#x}");
+        assert!((0..5).all(|c| column_contiguous(p, c)), "{p:#x}");
+    }
+    // Convex across (the columns of this box wider than tall) holds orthoconvex, so 9/8
+    // stands; its table passes the walk check, and every final polygon has every column
+    // contiguous.
+    let (win, solver) = solve_restricted(&[Family::ConvexAcross], 9, 8);
+    assert!(win);
+    let table = solver.strategy().expect("the adversary wins");
+    let check = check_table(&table);
+    assert_eq!((check.missing, check.bad_answers), (0, 0), "{check:?}");
+    assert_eq!(check.minimum, Some(Ratio::new(9, 8)));
+    for &p in single_step_finishes(&table).keys() {
+        assert!((0..5).all(|c| column_contiguous(p, c)), "{p:#x}");
     }
     // Fewer answers never make the adversary stronger: 9/8 + 1/2000 stays lost, and the
     // families without C16 (it needs two new free cells in one answer and holds 3 x 3
@@ -578,7 +583,7 @@ fn the_command_answers_writes_a_table_and_rejects_bad_input() {
         ),
         (
             vec!["--box", "4x5", "--ratio", "7/6", "--restrict", "convex"],
-            "a restriction is one of one-cell, orthoconvex, width-1",
+            "a restriction is one of convex-across, one-cell, orthoconvex, width-1",
         ),
     ] {
         let o = Command::new(bin)

@@ -25,17 +25,24 @@ pub enum Family {
     /// every column are contiguous), like the thesis' blocks and `C16`: no answer may leave a
     /// known blocked cell between two free cells of a row or a column.
     Orthoconvex,
+    /// `convex-across`: the free cells of every line across the box are contiguous: of every
+    /// column in a box wider than tall, of every row in one taller than wide, of both in a
+    /// square box (there it is `orthoconvex`). Most final polygons of the 4 x 8 strategy at
+    /// 17/15 are of this kind: every column contiguous, a notch in a row.
+    ConvexAcross,
 }
 
 impl Family {
     /// Every family, by name, for error messages.
-    pub const NAMES: &'static str = "one-cell, orthoconvex, width-1, width-2, width-3";
+    pub const NAMES: &'static str =
+        "convex-across, one-cell, orthoconvex, width-1, width-2, width-3";
 
     /// The family named `s` (see [`Family::NAMES`]), or what is accepted.
     pub fn parse(s: &str) -> Result<Family, String> {
         match s.trim() {
             "one-cell" => Ok(Family::OneCell),
             "orthoconvex" => Ok(Family::Orthoconvex),
+            "convex-across" => Ok(Family::ConvexAcross),
             "width-1" => Ok(Family::Width(1)),
             "width-2" => Ok(Family::Width(2)),
             "width-3" => Ok(Family::Width(3)),
@@ -52,6 +59,7 @@ impl fmt::Display for Family {
         match self {
             Family::OneCell => f.write_str("one-cell"),
             Family::Orthoconvex => f.write_str("orthoconvex"),
+            Family::ConvexAcross => f.write_str("convex-across"),
             Family::Width(w) => write!(f, "width-{w}"),
         }
     }
@@ -66,8 +74,9 @@ pub struct Restriction {
     one_cell: bool,
     /// `squares[c]`: the forbidden squares (as masks) that hold cell c.
     squares: Vec<Vec<Mask>>,
-    /// The box's rows and then its columns, as masks, when the polygon must be
-    /// orthogonally convex (empty otherwise).
+    /// The lines of the box (rows, columns, as masks) whose free cells must be contiguous:
+    /// every row and column for `orthoconvex`, the lines across for `convex-across`, none
+    /// otherwise.
     lines: Vec<Mask>,
 }
 
@@ -81,7 +90,7 @@ impl Restriction {
             .iter()
             .filter_map(|f| match f {
                 Family::Width(w) => Some(w + 1),
-                Family::OneCell | Family::Orthoconvex => None,
+                Family::OneCell | Family::Orthoconvex | Family::ConvexAcross => None,
             })
             .min();
         let mut squares = vec![Vec::new(); b.cells as usize];
@@ -99,13 +108,21 @@ impl Restriction {
                 }
             }
         }
-        let lines = if sorted.contains(&Family::Orthoconvex) {
-            let rows = (0..b.rows).map(|r| (0..b.cols).fold(0, |m, c| m | bit(b.index(r, c))));
-            let cols = (0..b.cols).map(|c| (0..b.rows).fold(0, |m, r| m | bit(b.index(r, c))));
-            rows.chain(cols).collect()
-        } else {
-            Vec::new()
-        };
+        let convex = sorted.contains(&Family::Orthoconvex);
+        let across = sorted.contains(&Family::ConvexAcross);
+        // Rows are the lines across a box taller than wide, columns those across one wider
+        // than tall: the transpose exchanges the two boxes and their lines across.
+        let (rows_convex, cols_convex) = (
+            convex || (across && b.rows >= b.cols),
+            convex || (across && b.cols >= b.rows),
+        );
+        let rows = (0..b.rows)
+            .filter(|_| rows_convex)
+            .map(|r| (0..b.cols).fold(0, |m, c| m | bit(b.index(r, c))));
+        let cols = (0..b.cols)
+            .filter(|_| cols_convex)
+            .map(|c| (0..b.rows).fold(0, |m, r| m | bit(b.index(r, c))));
+        let lines = rows.chain(cols).collect();
         Restriction {
             one_cell: sorted.contains(&Family::OneCell),
             families: sorted,
@@ -171,8 +188,8 @@ impl Restriction {
         self.convex_lines(p, full & !p)
     }
 
-    /// Whether no row or column (when the polygon must be orthogonally convex) has a
-    /// blocked cell between two free ones.
+    /// Whether no line that must be convex (`lines`) has a blocked cell between two free
+    /// ones.
     fn convex_lines(&self, free: Mask, blocked: Mask) -> bool {
         self.lines.iter().all(|&line| {
             let f = free & line;
@@ -220,13 +237,33 @@ mod tests {
         assert!(!convex.allows(cell(2, 0), cell(0, 0) | cell(2, 0), cell(1, 0)));
         assert!(!convex.allows_final(gap | cell(1, 0) | cell(1, 1) | cell(1, 2), b.full()));
         assert!(convex.allows_final(l, b.full()));
+        // Convex across: in the 3 x 4 box the columns are across, so a notch in a row is
+        // allowed and one in a column is not; in the 4 x 3 box the other way round.
+        let across = Restriction::new(&b, &[Family::ConvexAcross]);
+        assert!(across.allows(cell(0, 2), gap, cell(0, 1)));
+        assert!(!across.allows(cell(2, 0), cell(0, 0) | cell(2, 0), cell(1, 0)));
+        assert!(across.allows_final(gap | cell(1, 0) | cell(1, 1) | cell(1, 2), b.full()));
+        let tall = Board::new(4, 3).unwrap();
+        let tall_cell = |r, c| bit(tall.index(r, c));
+        let tall_across = Restriction::new(&tall, &[Family::ConvexAcross]);
+        let row_gap = tall_cell(0, 0) | tall_cell(0, 2);
+        assert!(!tall_across.allows(tall_cell(0, 2), row_gap, tall_cell(0, 1)));
+        let col_gap = tall_cell(0, 0) | tall_cell(2, 0);
+        assert!(tall_across.allows(tall_cell(2, 0), col_gap, tall_cell(1, 0)));
         // Every family is invariant under the transpose (square boxes share entries).
         let sq = Board::new(4, 4).unwrap();
-        let r = Restriction::new(&sq, &[Family::Width(1)]);
-        for p in [0b0011_0011u64, 0b0110_0110, 0b1_0001_0001] {
-            for add in [1u64, 2, 16, 32] {
-                let (t_add, t_p) = (sq.transpose(add), sq.transpose(p | add));
-                assert_eq!(r.allows(add, p | add, 0), r.allows(t_add, t_p, 0));
+        for family in [Family::Width(1), Family::ConvexAcross] {
+            let r = Restriction::new(&sq, &[family]);
+            for p in [0b0011_0011u64, 0b0110_0110, 0b1_0001_0001, 0b0101] {
+                for add in [1u64, 2, 16, 32] {
+                    let blocked = !(p | add) & 0b0010_0010;
+                    let (t_add, t_p, t_b) = (
+                        sq.transpose(add),
+                        sq.transpose(p | add),
+                        sq.transpose(blocked),
+                    );
+                    assert_eq!(r.allows(add, p | add, blocked), r.allows(t_add, t_p, t_b));
+                }
             }
         }
     }
