@@ -332,9 +332,9 @@ pub fn run(args: &SearchArgs) -> ExitCode {
         };
         println!("{label}: undecided after {elapsed:.0} s ({why})");
         println!(
-            "robot nodes {}, memo hits {}, OPT computations {}, completions {}, time \
+            "robot nodes {}, memo hits {}, OPT computations {} ({} by LP), completions {}, time \
              {elapsed:.2} s{earlier}, threads {threads}, memo {} MiB",
-            st.robot_nodes, st.memo_hits, st.opt_calls, st.completions, args.memory_mb
+            st.robot_nodes, st.memo_hits, st.opt_calls, st.opt_lps, st.completions, args.memory_mb
         );
         if let Some(path) = args.checkpoint.as_ref().filter(|_| checkpointed) {
             println!(
@@ -353,9 +353,9 @@ pub fn run(args: &SearchArgs) -> ExitCode {
         }
     );
     println!(
-        "robot nodes {}, memo hits {}, OPT computations {}, completions {}, time {elapsed:.2} s{earlier}, \
-         threads {threads}, memo {} MiB",
-        st.robot_nodes, st.memo_hits, st.opt_calls, st.completions, args.memory_mb
+        "robot nodes {}, memo hits {}, OPT computations {} ({} by LP), completions {}, time \
+         {elapsed:.2} s{earlier}, threads {threads}, memo {} MiB",
+        st.robot_nodes, st.memo_hits, st.opt_calls, st.opt_lps, st.completions, args.memory_mb
     );
     let Some(out) = &args.out else {
         return ExitCode::SUCCESS;

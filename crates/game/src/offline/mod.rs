@@ -164,6 +164,32 @@ pub fn certify_opt_with(
     })
 }
 
+/// Bounds on OPT of the connected polygon `p` (at least two cells) from `start` by the branch
+/// and cut alone within `max_lps` LP solves, starting from a tour of length `upper`:
+/// `(lower, upper)`, equal when OPT is proven. For the game search, whose own exact search
+/// stalls on a few of its larger polygons; nothing here is built as a certificate (only
+/// lengths are kept, and the LP's bound is exact by its own dual check).
+pub(crate) fn opt_bounds_by_lp(p: &Polygon, start: Cell, upper: u64, max_lps: u64) -> (u64, u64) {
+    let mut upper = upper;
+    if let Some(tour) = heuristic_tour(p, start) {
+        upper = upper.min(tour.len() as u64);
+    }
+    let lower = LowerBounds::of(p).best().min(upper);
+    if lower == upper {
+        return (lower, upper);
+    }
+    let g = Graph::new(p);
+    let limit = ProofLimit {
+        max_lps,
+        max_cells: usize::MAX,
+    };
+    let proof = lp::prove(&g, g.index[&start], upper, limit);
+    if let Some(tour) = proof.tour {
+        upper = upper.min(tour.len() as u64);
+    }
+    (lower.max(proof.lower_bound).min(upper), upper)
+}
+
 /// [`certify_opt`] of `p` as one piece: the heuristic tour, the counting bounds, the exact
 /// search on small polygons, and the linear relaxation within `limit` when a gap is left.
 fn certify_whole(p: &Polygon, start: Cell, limit: ProofLimit) -> Result<Certificate, OptError> {

@@ -1,6 +1,8 @@
 //! The box of the block game as 64-bit boards: cell `r * cols + c` is bit `r * cols + c`
 //! (row 0 is the start's row, rows grow to the south, columns to the east).
 
+use crate::grid::{Cell, Polygon};
+
 /// A mask of box cells.
 pub type Mask = u64;
 
@@ -166,6 +168,22 @@ impl Board {
     #[inline]
     pub fn index(&self, row: u32, col: u32) -> u32 {
         row * self.cols + col
+    }
+
+    /// The grid cell of board cell `i`: column eastwards, row southwards (y = -row), so
+    /// that cell 0, the start, is the origin.
+    pub fn cell(&self, i: u32) -> Cell {
+        let (r, c) = self.row_col(i);
+        Cell::new(c as i32, -(r as i32))
+    }
+
+    /// The polygon of the cells of `p`, as the rest of the crate (the offline tours) takes it.
+    pub fn polygon(&self, p: Mask) -> Polygon {
+        Polygon::new(
+            (0..self.cells)
+                .filter(|&i| p >> i & 1 == 1)
+                .map(|i| self.cell(i)),
+        )
     }
 
     /// The `(row, col)` of cell `i`.

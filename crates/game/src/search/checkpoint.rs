@@ -58,6 +58,10 @@ pub struct Header {
     pub memo_hits: u64,
     /// OPT computations so far.
     pub opt_calls: u64,
+    /// Of those, the ones handed to the linear relaxation (absent from checkpoints written
+    /// before it was).
+    #[serde(default)]
+    pub opt_lps: u64,
     /// Completions so far.
     pub completions: u64,
     /// Wall-clock seconds of searching so far.
@@ -114,6 +118,7 @@ impl Header {
             robot_nodes: self.robot_nodes,
             memo_hits: self.memo_hits,
             opt_calls: self.opt_calls,
+            opt_lps: self.opt_lps,
             completions: self.completions,
         }
     }
@@ -136,6 +141,7 @@ impl Solver {
             robot_nodes: st.robot_nodes,
             memo_hits: st.memo_hits,
             opt_calls: st.opt_calls,
+            opt_lps: st.opt_lps,
             completions: st.completions,
             seconds,
         }
@@ -196,6 +202,7 @@ impl Solver {
             robot_nodes: 0,
             memo_hits: 0,
             opt_calls: 0,
+            opt_lps: 0,
             completions: 0,
             seconds: 0.0,
             ..header.clone()
@@ -242,6 +249,7 @@ impl Solver {
             .fetch_add(header.robot_nodes, Ordering::Relaxed);
         c.memo_hits.fetch_add(header.memo_hits, Ordering::Relaxed);
         c.opt_calls.fetch_add(header.opt_calls, Ordering::Relaxed);
+        c.opt_lps.fetch_add(header.opt_lps, Ordering::Relaxed);
         c.completions
             .fetch_add(header.completions, Ordering::Relaxed);
         Ok(header)

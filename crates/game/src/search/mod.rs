@@ -39,18 +39,30 @@ pub mod restrict;
 pub mod strategy;
 pub mod tours;
 
+use crate::offline;
 use board::{Board, Mask, bit};
 use memo::{Interval, Memo, OptBounds, OptCache};
 use rayon::prelude::*;
 use restrict::{Family, Restriction};
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use tours::{Tours, cheap_opt_bound, completion_lower_bound, greedy_completion, greedy_tour};
+use tours::{
+    Bounded, Tours, cheap_opt_bound, completion_lower_bound, greedy_completion, greedy_tour,
+};
 
 /// The version of the search's model and memo layout: a checkpoint ([`checkpoint`]) is read
 /// only by the version that wrote it. Raise it whenever a change alters what a memo entry or
 /// an OPT entry means (the model, the key, the packing).
 pub const SEARCH_VERSION: u32 = 1;
+
+/// The states an OPT query's IDA* may enter before the polygon is handed to the linear
+/// relaxation ([`Solver::opt_at_most`]). Most queries need far fewer (hundreds); the few
+/// that need more can take millions, and on the final polygons of large boxes those are
+/// nearly all of the search's time.
+const IDA_STATES: u64 = 1_000;
+
+/// The LP solves the relaxation may make on one such polygon.
+const LP_SOLVES: u64 = 100;
 
 /// The question: does an adversary in the box certify `num/den`?
 #[derive(Clone, Debug)]
@@ -118,6 +130,8 @@ pub struct Counters {
     pub memo_hits: AtomicU64,
     /// Exact OPT computations (memo misses of the OPT cache).
     pub opt_calls: AtomicU64,
+    /// Of those, the ones the IDA* stalled on, handed to the linear relaxation.
+    pub opt_lps: AtomicU64,
     /// Exact completions computed.
     pub completions: AtomicU64,
     /// The adversary's answers at the root (known once the root is expanded): a robot win
@@ -137,6 +151,8 @@ pub struct Stats {
     pub memo_hits: u64,
     /// Exact OPT computations.
     pub opt_calls: u64,
+    /// Of those, the ones handed to the linear relaxation.
+    pub opt_lps: u64,
     /// Exact completions.
     pub completions: u64,
 }
@@ -319,6 +335,7 @@ impl Solver {
             robot_nodes: c.robot_nodes.load(Ordering::Relaxed),
             memo_hits: c.memo_hits.load(Ordering::Relaxed),
             opt_calls: c.opt_calls.load(Ordering::Relaxed),
+            opt_lps: c.opt_lps.load(Ordering::Relaxed),
             completions: c.completions.load(Ordering::Relaxed),
         }
     }
@@ -380,16 +397,40 @@ impl Solver {
             return Err(known.lo);
         }
         self.counters.opt_calls.fetch_add(1, Ordering::Relaxed);
-        let r = with_tours(|t| t.opt_at_most(&self.problem.board, p, known.lo, limit));
+        let b = &self.problem.board;
+        let (r, learnt) =
+            match with_tours(|t| t.opt_at_most_within(b, p, known.lo, limit, IDA_STATES)) {
+                Bounded::Done(r) => (r, None),
+                Bounded::GaveUp(lo) => {
+                    // A polygon the IDA* stalls on: the linear relaxation, then (rarely, when it
+                    // leaves a gap) the IDA* again from the better bound, without a budget.
+                    self.counters.opt_lps.fetch_add(1, Ordering::Relaxed);
+                    let (lp_lo, lp_hi) = offline::opt_bounds_by_lp(
+                        &b.polygon(p),
+                        b.cell(0),
+                        u64::from(known.hi),
+                        LP_SOLVES,
+                    );
+                    let (lo, hi) = (lo.max(lp_lo as u32), known.hi.min(lp_hi as u32));
+                    if lo == hi {
+                        (
+                            if hi <= limit { Ok(hi) } else { Err(hi) },
+                            Some(OptBounds::exact(hi)),
+                        )
+                    } else {
+                        (with_tours(|t| t.opt_at_most(b, p, lo, limit)), None)
+                    }
+                }
+            };
         self.opts.put(
             key,
-            match r {
+            learnt.unwrap_or(match r {
                 Ok(o) => OptBounds::exact(o),
                 Err(lb) => OptBounds {
                     lo: lb,
                     hi: u32::MAX,
                 },
-            },
+            }),
         );
         r
     }

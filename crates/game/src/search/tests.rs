@@ -2,8 +2,10 @@
 //! polygon code on random polygons in boxes.
 
 use super::board::{Board, Mask, bit};
-use super::tours::{Tours, bridge_bound, cheap_opt_bound, completion_lower_bound, greedy_tour};
-use crate::grid::{Cell, CellSet, Polygon};
+use super::tours::{
+    Bounded, Tours, bridge_bound, cheap_opt_bound, completion_lower_bound, greedy_tour,
+};
+use crate::grid::{Cell, CellSet};
 use crate::offline::{SearchLimit, exact_completion, exact_tour};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -23,19 +25,6 @@ fn random_polygon(b: &Board, rng: &mut Pcg64, size: u32) -> Mask {
     p
 }
 
-fn cell(b: &Board, i: u32) -> Cell {
-    let (r, c) = b.row_col(i);
-    Cell::new(c as i32, -(r as i32))
-}
-
-fn polygon(b: &Board, p: Mask) -> Polygon {
-    Polygon::new(
-        (0..b.cells)
-            .filter(|&i| p >> i & 1 == 1)
-            .map(|i| cell(b, i)),
-    )
-}
-
 #[test]
 fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
     let mut rng = Pcg64::seed_from_u64(11);
@@ -48,7 +37,7 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
         for _ in 0..trials {
             let size = rng.random_range(1..=b.cells.min(18));
             let p = random_polygon(&b, &mut rng, size);
-            let poly = polygon(&b, p);
+            let poly = b.polygon(p);
             let opt = tours.opt(&b, p);
             let theirs = exact_tour(&poly, Cell::ORIGIN, SearchLimit::default())
                 .expect("small polygons are solved")
@@ -77,12 +66,12 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
             }
             let cells: Vec<u32> = (0..b.cells).filter(|&i| visited >> i & 1 == 1).collect();
             let at = cells[rng.random_range(0..cells.len())];
-            let set: CellSet = cells.iter().map(|&i| cell(&b, i)).collect();
+            let set: CellSet = cells.iter().map(|&i| b.cell(i)).collect();
             let theirs = exact_completion(
                 &poly,
                 Cell::ORIGIN,
                 &set,
-                cell(&b, at),
+                b.cell(at),
                 SearchLimit::default(),
             );
             let ours = tours.completion(&b, p, visited, at);
@@ -112,6 +101,47 @@ fn opt_and_completion_agree_with_the_foundation_on_random_polygons() {
     assert!(
         by_ida >= 20 && by_held_karp >= 20,
         "both methods checked: IDA* {by_ida}, Held-Karp {by_held_karp}"
+    );
+}
+
+#[test]
+fn a_bounded_opt_search_gives_up_below_opt_and_the_relaxation_brackets_opt() {
+    // The route of the game search's hard OPT queries: the IDA* within a few states, then
+    // the branch and cut, checked against the unbounded IDA* on polygons of 20 to 40 cells.
+    let b = Board::new(6, 8).unwrap();
+    let mut tours = Tours::new();
+    let mut rng = Pcg64::seed_from_u64(11);
+    let (mut gave_up, mut proven) = (0, 0);
+    for _ in 0..60 {
+        let size = rng.random_range(20..=40);
+        let p = random_polygon(&b, &mut rng, size);
+        let opt = tours.opt(&b, p);
+        match tours.opt_at_most_within(&b, p, 0, u32::MAX, 50) {
+            Bounded::Done(r) => assert_eq!(r, Ok(opt), "{p:x}"),
+            Bounded::GaveUp(lo) => {
+                gave_up += 1;
+                assert!(
+                    lo <= opt && lo % 2 == 0,
+                    "gave up at {lo} on {p:x}, OPT {opt}"
+                );
+            }
+        }
+        let upper = greedy_tour(&b, p);
+        let (lo, hi) =
+            crate::offline::opt_bounds_by_lp(&b.polygon(p), b.cell(0), upper.into(), 100);
+        assert!(
+            lo <= u64::from(opt) && u64::from(opt) <= hi,
+            "[{lo}, {hi}] on {p:x}, OPT {opt}"
+        );
+        proven += usize::from(lo == hi);
+    }
+    assert!(
+        gave_up >= 10,
+        "only {gave_up} of 60 searches ran out of 50 states"
+    );
+    assert!(
+        proven >= 50,
+        "the relaxation proved OPT of only {proven} of 60"
     );
 }
 

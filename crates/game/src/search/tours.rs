@@ -60,6 +60,19 @@ pub struct Tours {
     home: [u8; 64],
     /// `home_rings[d]`: the polygon's cells at distance `d` from cell 0.
     home_rings: [Mask; 65],
+    /// States the running OPT search has entered, and the most it may
+    /// ([`Tours::opt_at_most_within`]); `u64::MAX` when it is not bounded.
+    nodes: u64,
+    max_nodes: u64,
+}
+
+/// The answer of an OPT search bounded in states ([`Tours::opt_at_most_within`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Bounded {
+    /// The answer of [`Tours::opt_at_most`].
+    Done(Result<u32, u32>),
+    /// The search ran out of states; OPT is at least this (the length it was trying).
+    GaveUp(u32),
 }
 
 impl Default for Tours {
@@ -79,6 +92,8 @@ impl Tours {
             leaves: 0,
             home: [UNREACHED; 64],
             home_rings: [0; 65],
+            nodes: 0,
+            max_nodes: u64::MAX,
         }
     }
 
@@ -108,12 +123,31 @@ impl Tours {
     /// `limit`. `known` is a lower bound on OPT already proven (0 if none): the IDA* starts
     /// there, so asking again with a larger limit repeats no iteration.
     pub fn opt_at_most(&mut self, b: &Board, p: Mask, known: u32, limit: u32) -> Result<u32, u32> {
+        match self.opt_at_most_within(b, p, known, limit, u64::MAX) {
+            Bounded::Done(r) => r,
+            Bounded::GaveUp(_) => unreachable!("an unbounded search does not give up"),
+        }
+    }
+
+    /// [`Tours::opt_at_most`], giving up after `max_nodes` states of the IDA* (the failures
+    /// it learnt are kept: they are true whatever the budget). The search's cost per
+    /// polygon is heavy-tailed: most queries take a few hundred states, a few take millions,
+    /// and those are the ones the game search hands to the linear relaxation instead.
+    pub fn opt_at_most_within(
+        &mut self,
+        b: &Board,
+        p: Mask,
+        known: u32,
+        limit: u32,
+        max_nodes: u64,
+    ) -> Bounded {
         debug_assert!(p & 1 == 1, "the polygon holds the start");
         let n = p.count_ones();
         if n == 1 {
-            return Ok(0);
+            return Bounded::Done(Ok(0));
         }
         self.prepare(b, p);
+        self.max_nodes = max_nodes;
         let mut length = self.root_bound(b, p).max(known);
         // A closed walk has even length.
         if length % 2 == 1 {
@@ -121,16 +155,21 @@ impl Tours {
         }
         while length <= limit {
             if self.dfs(b, 0, 1, (length - (n - 1)) as i32) {
-                return Ok(length);
+                return Bounded::Done(Ok(length));
+            }
+            if self.nodes > self.max_nodes {
+                return Bounded::GaveUp(length);
             }
             length += 2;
         }
-        Err(length)
+        Bounded::Done(Err(length))
     }
 
     /// Sets up the IDA* on polygon `p`: distances home, leaves, a fresh failure table.
     fn prepare(&mut self, b: &Board, p: Mask) {
         self.polygon = p;
+        self.nodes = 0;
+        self.max_nodes = u64::MAX;
         self.home = b.distances(p, 0);
         self.home_rings = [0; 65];
         let mut t = p;
@@ -198,6 +237,11 @@ impl Tours {
     }
 
     fn dfs(&mut self, b: &Board, x: u32, visited: Mask, budget: i32) -> bool {
+        self.nodes += 1;
+        if self.nodes > self.max_nodes {
+            // Out of states: unwind without recording failures (none was proven here).
+            return false;
+        }
         let p = self.polygon;
         if visited == p {
             return i32::from(self.home[x as usize]) <= budget;
@@ -225,6 +269,9 @@ impl Tours {
             if self.dfs(b, y, visited | bit(y), budget) {
                 return true;
             }
+            if self.nodes > self.max_nodes {
+                return false;
+            }
         }
         if budget >= 1 {
             let mut t = next & visited;
@@ -233,6 +280,9 @@ impl Tours {
                 t &= t - 1;
                 if self.dfs(b, y, visited, budget - 1) {
                     return true;
+                }
+                if self.nodes > self.max_nodes {
+                    return false;
                 }
             }
         }
